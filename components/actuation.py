@@ -1,0 +1,120 @@
+"""Force/torque to actuator map (EQ04-EQ06) and the piezo driver's 100 Hz waveforms.
+
+The map is data: a 4 x 4 matrix M_nom with (f, tau1, tau2, tau3) = M_nom a. The driver
+inverts it, limits each command channel, and synthesises the drive voltages:
+
+- `LAYOUT_BIMORPHS` (RoboBee, EQ04): a = (theta_amp, theta_roll, theta_pitch, theta_yaw);
+  stroke phi_i(t) = Phi_i [cos(w0 t) + s_i theta_yaw sin(2 w0 t)] + theta_pitch with
+  Phi_1,2 = theta_amp +- theta_roll / 2, s_1,2 = +-1; u_i = phi_i / G, |u_i| <= U_max; u3 = u4 = 0.
+- `LAYOUT_UNIMORPHS` (Bee+, EQ05/EQ06): a = (v1..v4), u_i(t) = v_i sin(w0 t).
+
+The waveform is a function of absolute time, so its phase is continuous across ticks.
+"""
+from math import cos, inf, isfinite, pi, sin
+
+import numpy as np
+
+from .parameters import Parameter, check, matrix, matrix_parameters
+
+LAYOUT_BIMORPHS = 0
+LAYOUT_UNIMORPHS = 1
+SATURATE_CLIP = 0
+SATURATE_KEEP_TORQUE = 1
+
+PARAMETERS = matrix_parameters("M_nom", "nominal actuation map (f in N, tau in N.m, per command unit)", "1") + tuple(
+    Parameter(f"a_{bound}{i}", "1", f"{word} of command channel {i} (rad for RoboBee, V for Bee+)")
+    for i in range(1, 5) for bound, word in (("min", "lower limit"), ("max", "upper limit"))
+) + (
+    Parameter("saturation_mode", "1", "0 clip each channel; 1 keep the torques and give up thrust first",
+              minimum=0, maximum=1, integer=True),
+    Parameter("drive_layout", "1", "0 two bimorphs with split cycle (RoboBee); 1 four unimorphs (Bee+)",
+              minimum=0, maximum=1, integer=True),
+    Parameter("frequency", "Hz", "flapping (drive) frequency", positive=True),
+    Parameter("G", "rad/V", "bimorph stroke gain: stroke angle per volt", positive=True),
+    Parameter("U_max", "V", "largest drive voltage magnitude", positive=True),
+    Parameter("period", "s", "driver (DAC) sample period", positive=True),
+)
+
+
+class Actuation:
+    """Wrench command to command channels and drive voltages."""
+
+    def __init__(self, params):
+        p = check(PARAMETERS, params)
+        M = np.array(matrix(p, "M_nom"))
+        if abs(np.linalg.det(M)) < 1e-300 or np.linalg.cond(M) > 1e12:
+            raise ValueError("parameter M_nom is singular: the actuation map cannot be inverted")
+        for i in range(1, 5):
+            if p[f"a_min{i}"] > p[f"a_max{i}"]:
+                raise ValueError(f"parameter a_min{i} = {p[f'a_min{i}']} exceeds a_max{i} = {p[f'a_max{i}']}")
+        self.M_nom = M.tolist()
+        self.M_inv = np.linalg.inv(M).tolist()
+        self.a_min = [p[f"a_min{i}"] for i in range(1, 5)]
+        self.a_max = [p[f"a_max{i}"] for i in range(1, 5)]
+        self.keep_torque = p["saturation_mode"] == SATURATE_KEEP_TORQUE
+        self.layout = p["drive_layout"]
+        self.omega = 2 * pi * p["frequency"]
+        self.G, self.U_max = p["G"], p["U_max"]
+
+    def channels(self, wrench):
+        """Command channels a (4) for the wrench (f, tau1, tau2, tau3), and whether they saturated."""
+        for x in wrench:
+            if not isfinite(x):
+                raise ValueError(f"non-finite wrench command {tuple(wrench)}")
+        Mi = self.M_inv
+        a = [Mi[i][0] * wrench[0] + Mi[i][1] * wrench[1] + Mi[i][2] * wrench[2] + Mi[i][3] * wrench[3]
+             for i in range(4)]
+        lo, hi = self.a_min, self.a_max
+        if all(lo[i] <= a[i] <= hi[i] for i in range(4)):
+            return a, False
+        if self.keep_torque:
+            a = self._keep_torque(wrench)
+        return [min(max(a[i], lo[i]), hi[i]) for i in range(4)], True
+
+    def _keep_torque(self, wrench):
+        """Channels for the largest torque scale s <= 1 that some thrust can still meet, with the
+        thrust closest to the commanded one: a = c f' + s t, c = M_inv e1, t = M_inv (0, tau)."""
+        Mi, lo, hi = self.M_inv, self.a_min, self.a_max
+        c = [Mi[i][0] for i in range(4)]
+        t = [Mi[i][1] * wrench[1] + Mi[i][2] * wrench[2] + Mi[i][3] * wrench[3] for i in range(4)]
+
+        def thrust_interval(s):
+            f_lo, f_hi = -inf, inf
+            for i in range(4):
+                rest_lo, rest_hi = lo[i] - s * t[i], hi[i] - s * t[i]
+                if c[i] > 0:
+                    f_lo, f_hi = max(f_lo, rest_lo / c[i]), min(f_hi, rest_hi / c[i])
+                elif c[i] < 0:
+                    f_lo, f_hi = max(f_lo, rest_hi / c[i]), min(f_hi, rest_lo / c[i])
+                elif not rest_lo <= 0.0 <= rest_hi:
+                    return None
+            return (f_lo, f_hi) if f_lo <= f_hi else None
+
+        s, interval = 1.0, thrust_interval(1.0)
+        if interval is None:
+            s_ok, s_bad = 0.0, 1.0
+            for _ in range(40):
+                s = 0.5 * (s_ok + s_bad)
+                if thrust_interval(s) is None:
+                    s_bad = s
+                else:
+                    s_ok = s
+            s, interval = s_ok, thrust_interval(s_ok)
+            if interval is None:       # even zero torque is out of reach: plain clipping decides
+                return [c[i] * wrench[0] for i in range(4)]
+        f = min(max(wrench[0], interval[0]), interval[1])
+        return [c[i] * f + s * t[i] for i in range(4)]
+
+    def voltages(self, a, t):
+        """Drive voltages u1..u4 (V) at absolute time t (s) for the channels a, and whether one clipped."""
+        wt = self.omega * t
+        if self.layout == LAYOUT_UNIMORPHS:
+            s = sin(wt)
+            return [a[0] * s, a[1] * s, a[2] * s, a[3] * s], False
+        amp, roll, pitch, yaw = a
+        c, s2 = cos(wt), sin(2 * wt)
+        u1 = ((amp + 0.5 * roll) * (c + yaw * s2) + pitch) / self.G
+        u2 = ((amp - 0.5 * roll) * (c - yaw * s2) + pitch) / self.G
+        U = self.U_max
+        clipped = abs(u1) > U or abs(u2) > U
+        return [min(max(u1, -U), U), min(max(u2, -U), U), 0.0, 0.0], clipped

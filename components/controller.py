@@ -1,0 +1,186 @@
+"""The paper's controller (EQ08-EQ14), its reference and the rig's safety supervisor.
+
+Position (EQ10, EQ11): f_a = -Kp e - Kd e' - Ki int(e) + m g n3 + m r_d'', e = r - r_d,
+f = f_a . b3. The integral is clamped (anti-windup) and frozen while the robot is on the
+table. Desired attitude (EQ12-EQ14) from f_a and psi_d; attitude (EQ08, EQ09):
+q_e = q_d^-1 * q, tau = -K1 sgn(m_e) n_e - K2 (w - w_d) + tau_d, with w_d = 0 and tau_d = 0
+(the reference's attitude changes slowly; differentiating q_d would differentiate noise).
+
+Yaw is open loop by default (psi_d is the measured yaw). With `lateral_control` = 0 (the
+paper's Bee+ altitude flight) the lateral gains are zero and the thrust axis is held vertical.
+
+The reference is a take-off / hover / landing profile made of quintic smooth steps (zero
+velocity and acceleration at both ends of each segment), set entirely by parameters.
+The supervisor cuts the power (zero wrench, latched) when the robot leaves the safety box
+around the hover point or tilts past the limit.
+"""
+from math import cos, isfinite, sin, sqrt
+
+from . import quaternion as quat
+from .parameters import Parameter, check
+from .plant import G
+
+CUTOFF_NONE = 0
+CUTOFF_BOX = 1
+CUTOFF_TILT = 2
+CUTOFF_REASONS = {CUTOFF_NONE: "", CUTOFF_BOX: "left the safety box", CUTOFF_TILT: "tilted past the limit"}
+
+YAW_OPEN_LOOP = 0
+YAW_HOLD = 1
+
+
+def _per_axis(name, unit, what):
+    return tuple(Parameter(f"{name}{i}", unit, f"{what}, axis {i}", minimum=0.0) for i in (1, 2, 3))
+
+
+PARAMETERS = (
+    Parameter("m", "kg", "mass the controller assumes", positive=True),
+) + _per_axis("Kp", "N/m", "position gain") + _per_axis("Kd", "N.s/m", "velocity gain") \
+  + _per_axis("Ki", "N/(m.s)", "integral gain") + _per_axis("K1_", "N.m", "attitude gain (EQ09 K1)") \
+  + _per_axis("K2_", "N.m.s", "angular rate gain (EQ09 K2)") + (
+    Parameter("integral_limit", "N", "largest magnitude of Ki int(e) per axis (anti-windup)", minimum=0.0),
+    Parameter("airborne_altitude", "m", "measured altitude above which the integral runs", minimum=0.0),
+    Parameter("lateral_control", "1", "1 position control in n1 and n2; 0 altitude only, thrust axis vertical",
+              minimum=0, maximum=1, integer=True),
+    Parameter("yaw_mode", "1", "0 yaw open loop (psi_d = measured yaw); 1 hold psi_ref",
+              minimum=0, maximum=1, integer=True),
+    Parameter("psi_ref", "rad", "desired yaw when yaw_mode = 1"),
+    Parameter("start1", "m", "reference start point on the table, n1"),
+    Parameter("start2", "m", "reference start point on the table, n2"),
+    Parameter("hover1", "m", "hover point, n1"),
+    Parameter("hover2", "m", "hover point, n2"),
+    Parameter("hover3", "m", "hover point, n3 (height above the table)", positive=True),
+    Parameter("land3", "m", "final reference height (below 0 presses the robot onto the table)", maximum=0.0),
+    Parameter("t_takeoff", "s", "time the power comes on and the climb starts", minimum=0.0),
+    Parameter("t_climb", "s", "duration of the climb", positive=True),
+    Parameter("t_land", "s", "time the descent starts", minimum=0.0),
+    Parameter("t_descent", "s", "duration of the descent", positive=True),
+    Parameter("t_off", "s", "time the power is switched off after landing", minimum=0.0),
+    Parameter("box1", "m", "safety box half-width about the hover point, n1", positive=True),
+    Parameter("box2", "m", "safety box half-width about the hover point, n2", positive=True),
+    Parameter("box3", "m", "safety box ceiling above the table", positive=True),
+    Parameter("tilt_limit", "rad", "largest tilt of b3 from the vertical before the power is cut",
+              positive=True, maximum=3.1416),
+    Parameter("period", "s", "control period", positive=True),
+)
+
+
+def smooth_step(tau):
+    """Quintic s(tau) on [0, 1] and its first two derivatives (zero at both ends)."""
+    if tau <= 0.0:
+        return 0.0, 0.0, 0.0
+    if tau >= 1.0:
+        return 1.0, 0.0, 0.0
+    t2 = tau * tau
+    return (t2 * tau * (10 - 15 * tau + 6 * t2), 30 * t2 * (1 - 2 * tau + t2), 60 * tau * (1 - 3 * tau + 2 * t2))
+
+
+class Reference:
+    """r_d(t), r_d'(t), r_d''(t): rest, climb to the hover point, hover, descend, rest."""
+
+    def __init__(self, p):
+        self.start = (p["start1"], p["start2"], 0.0)
+        self.hover = (p["hover1"], p["hover2"], p["hover3"])
+        self.land = (p["hover1"], p["hover2"], p["land3"])
+        self.t_takeoff, self.t_climb = p["t_takeoff"], p["t_climb"]
+        self.t_land, self.t_descent = p["t_land"], p["t_descent"]
+        if self.t_land < self.t_takeoff + self.t_climb:
+            raise ValueError(f"parameter t_land = {self.t_land} is before the climb ends "
+                             f"(t_takeoff + t_climb = {self.t_takeoff + self.t_climb})")
+
+    def __call__(self, t):
+        if t < self.t_land:
+            a, b, t0, T = self.start, self.hover, self.t_takeoff, self.t_climb
+        else:
+            a, b, t0, T = self.hover, self.land, self.t_land, self.t_descent
+        s, ds, dds = smooth_step((t - t0) / T)
+        d = (b[0] - a[0], b[1] - a[1], b[2] - a[2])
+        return (tuple(a[i] + d[i] * s for i in range(3)),
+                tuple(d[i] * ds / T for i in range(3)),
+                tuple(d[i] * dds / (T * T) for i in range(3)))
+
+
+class Controller:
+    """Call `update(t, r, v, q, w)` once per control period; it returns (f, tau1, tau2, tau3)."""
+
+    def __init__(self, params):
+        p = check(PARAMETERS, params)
+        if p["t_off"] < p["t_land"] + p["t_descent"]:
+            raise ValueError(f"parameter t_off = {p['t_off']} is before the descent ends")
+        self.m = p["m"]
+        self.lateral = p["lateral_control"] == 1
+        axes = (0, 1, 2) if self.lateral else (2,)
+        self.Kp = tuple(p[f"Kp{i + 1}"] if i in axes else 0.0 for i in range(3))
+        self.Kd = tuple(p[f"Kd{i + 1}"] if i in axes else 0.0 for i in range(3))
+        self.Ki = tuple(p[f"Ki{i + 1}"] if i in axes else 0.0 for i in range(3))
+        self.K1 = tuple(p[f"K1_{i}"] for i in (1, 2, 3))
+        self.K2 = tuple(p[f"K2_{i}"] for i in (1, 2, 3))
+        self.integral_limit = p["integral_limit"]
+        self.airborne_altitude = p["airborne_altitude"]
+        self.hold_yaw, self.psi_ref = p["yaw_mode"] == YAW_HOLD, p["psi_ref"]
+        self.reference = Reference(p)
+        self.t_on, self.t_off = p["t_takeoff"], p["t_off"]
+        self.hover = self.reference.hover
+        self.box = (p["box1"], p["box2"], p["box3"])
+        self.cos_tilt_limit = cos(p["tilt_limit"])
+        self.T = p["period"]
+        self.integral = [0.0, 0.0, 0.0]
+        self.cutoff = CUTOFF_NONE
+        self.rd = self.reference.start
+        self.wrench = (0.0, 0.0, 0.0, 0.0)
+
+    def update(self, t, r, v, q, w):
+        for x in (*r, *v, *q, *w):
+            if not isfinite(x):
+                raise ValueError(f"non-finite measurement r={r} v={v} q={q} w={w}")
+        rd, vd, ad = self.reference(t)
+        self.rd = rd
+        if self.cutoff == CUTOFF_NONE and self.t_on <= t < self.t_off:
+            self.cutoff = self._safety(r, q)
+        if self.cutoff != CUTOFF_NONE or not self.t_on <= t < self.t_off:
+            self.wrench = (0.0, 0.0, 0.0, 0.0)
+            return self.wrench
+        e = (r[0] - rd[0], r[1] - rd[1], r[2] - rd[2])
+        if r[2] > self.airborne_altitude:
+            limit = self.integral_limit
+            for i in range(3):
+                if self.Ki[i] > 0.0:
+                    bound = limit / self.Ki[i]
+                    self.integral[i] = min(max(self.integral[i] + e[i] * self.T, -bound), bound)
+        Kp, Kd, Ki, I, m = self.Kp, self.Kd, self.Ki, self.integral, self.m
+        fa = [-Kp[i] * e[i] - Kd[i] * (v[i] - vd[i]) - Ki[i] * I[i] + m * ad[i] for i in range(3)]
+        fa[2] += m * G
+        if not self.lateral:
+            fa[0] = fa[1] = 0.0
+        R = quat.to_matrix(q)
+        f = fa[0] * R[0][2] + fa[1] * R[1][2] + fa[2] * R[2][2]
+        psi = self.psi_ref if self.hold_yaw else quat.yaw_of(q)
+        qd = desired_attitude(fa, psi)
+        qe = quat.multiply(quat.conjugate(qd), q)
+        sign = 1.0 if qe[0] >= 0.0 else -1.0
+        K1, K2 = self.K1, self.K2
+        self.wrench = (f,) + tuple(-K1[i] * sign * qe[i + 1] - K2[i] * w[i] for i in range(3))
+        return self.wrench
+
+    def _safety(self, r, q):
+        h, box = self.hover, self.box
+        if abs(r[0] - h[0]) > box[0] or abs(r[1] - h[1]) > box[1] or r[2] > box[2]:
+            return CUTOFF_BOX
+        if quat.tilt_cosine(q) < self.cos_tilt_limit:
+            return CUTOFF_TILT
+        return CUTOFF_NONE
+
+
+def desired_attitude(fa, psi):
+    """q_d from the desired force f_a and yaw psi (EQ12-EQ14); b3_d = n3 when f_a vanishes."""
+    n = sqrt(fa[0] * fa[0] + fa[1] * fa[1] + fa[2] * fa[2])
+    b3 = (fa[0] / n, fa[1] / n, fa[2] / n) if n > 1e-12 else (0.0, 0.0, 1.0)
+    c = (-sin(psi), cos(psi), 0.0)
+    b1 = (c[1] * b3[2] - c[2] * b3[1], c[2] * b3[0] - c[0] * b3[2], c[0] * b3[1] - c[1] * b3[0])
+    n1 = sqrt(b1[0] * b1[0] + b1[1] * b1[1] + b1[2] * b1[2])
+    if n1 < 1e-9:               # thrust axis horizontal along c: any b1 normal to b3 will do
+        b1 = (cos(psi), sin(psi), 0.0)
+        n1 = 1.0
+    b1 = (b1[0] / n1, b1[1] / n1, b1[2] / n1)
+    b2 = (b3[1] * b1[2] - b3[2] * b1[1], b3[2] * b1[0] - b3[0] * b1[2], b3[0] * b1[1] - b3[1] * b1[0])
+    return quat.from_matrix(((b1[0], b2[0], b3[0]), (b1[1], b2[1], b3[1]), (b1[2], b2[2], b3[2])))

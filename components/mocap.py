@@ -1,0 +1,92 @@
+"""Motion capture (500 Hz, whole-sample latency, seeded noise, dropouts) and the EQ15 filter.
+
+Each frame samples the true pose, adds white noise (sigma_r per axis on position, a random
+rotation of sigma_a per body axis on attitude), and reaches the output `latency` frames later.
+A dropped frame holds the last output and raises the dropout flag. Velocities come from the
+low-pass derivative lambda s / (s + lambda), discretised exactly (zero-order hold) at the
+frame rate, on position (v) and on the sign-continuous quaternion (q', then (0, w) = 2 q^-1 * q').
+"""
+from collections import deque
+from math import exp
+
+import numpy as np
+
+from . import quaternion as quat
+from .parameters import Parameter, check
+
+PARAMETERS = (
+    Parameter("sigma_r", "m", "position noise, standard deviation per axis", minimum=0.0),
+    Parameter("sigma_a", "rad", "attitude noise, standard deviation of the rotation per body axis", minimum=0.0),
+    Parameter("latency", "1", "delay of a frame, in whole frames", minimum=0, maximum=100, integer=True),
+    Parameter("dropout_probability", "1", "probability that a frame is missed", minimum=0.0, maximum=1.0),
+    Parameter("seed", "1", "seed of the noise generator", minimum=0, integer=True),
+    Parameter("lambda", "rad/s", "bandwidth of the low-pass derivative filter", positive=True),
+    Parameter("period", "s", "frame period", positive=True),
+)
+
+
+class DerivativeFilter:
+    """y = lambda s / (s + lambda) u per channel, exact for an input held over each period T.
+
+    With the low-pass state z' = lambda (u - z): y_k = lambda (u_k - z_k),
+    z_{k+1} = a z_k + (1 - a) u_k, a = exp(-lambda T). It starts at rest on its first input.
+    """
+
+    def __init__(self, lam, T):
+        self.lam = lam
+        self.a = exp(-lam * T)
+        self.z = None
+
+    def update(self, u):
+        if self.z is None:
+            self.z = list(u)
+        lam, a, z = self.lam, self.a, self.z
+        y = [lam * (ui - zi) for ui, zi in zip(u, z)]
+        self.z = [a * zi + (1.0 - a) * ui for ui, zi in zip(u, z)]
+        return y
+
+
+class MotionCapture:
+    """Call `frame(r, q)` once per frame period with the true pose; read `r, q, v, w, dropout`."""
+
+    def __init__(self, params):
+        p = check(PARAMETERS, params)
+        self.sigma_r, self.sigma_a = p["sigma_r"], p["sigma_a"]
+        self.dropout_probability = p["dropout_probability"]
+        self.rng = np.random.Generator(np.random.PCG64(p["seed"]))
+        self.delay_line = deque(maxlen=p["latency"] + 1)
+        self.position_filter = DerivativeFilter(p["lambda"], p["period"])
+        self.attitude_filter = DerivativeFilter(p["lambda"], p["period"])
+        self.r, self.q = (0.0, 0.0, 0.0), quat.IDENTITY
+        self.v, self.w = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+        self.dropout = False
+
+    def start(self, r, q):
+        """Outputs before the first frame: the pose as it is, at rest."""
+        self.r, self.q = tuple(r), tuple(q)
+
+    def frame(self, r_true, q_true):
+        """Take one frame of the true pose and update the outputs."""
+        n = self.rng.standard_normal(6)
+        missed = self.rng.random() < self.dropout_probability
+        if missed:
+            measured = None
+        else:
+            r = (r_true[0] + self.sigma_r * n[0], r_true[1] + self.sigma_r * n[1], r_true[2] + self.sigma_r * n[2])
+            s = self.sigma_a
+            q = quat.normalize(quat.multiply(q_true, quat.from_rotation_vector((s * n[3], s * n[4], s * n[5]))))
+            measured = (r, q)
+        if not self.delay_line:
+            self.delay_line.extend([measured] * self.delay_line.maxlen)
+        else:
+            self.delay_line.append(measured)
+        arrived = self.delay_line[0]
+        self.dropout = arrived is None
+        if arrived is not None:
+            r, q = arrived
+            if q[0] * self.q[0] + q[1] * self.q[1] + q[2] * self.q[2] + q[3] * self.q[3] < 0.0:
+                q = (-q[0], -q[1], -q[2], -q[3])
+            self.r, self.q = r, q
+        self.v = tuple(self.position_filter.update(self.r))
+        dq = self.attitude_filter.update(self.q)
+        self.w = tuple(2.0 * x for x in quat.multiply(quat.conjugate(self.q), dq)[1:])

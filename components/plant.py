@@ -1,0 +1,137 @@
+"""The robot's body: EQ01-EQ03 with stroke-averaged drag, a torque offset and the table.
+
+    m r''  = -m g n3 + f b3 + F_aero
+    q'     = 1/2 q * (0, w)
+    J w'   = -w x (J w) + tau + tau_aero + tau_offset
+
+The wing model turns the actuation's command channels into the wrench (f, tau). Level 0
+(the paper's, `WING_AVERAGED`) applies the robot's *true* map: (f, tau) = M_true a, which
+defaults to the controller's nominal map but can be perturbed to test robustness.
+Level 1 (flapping-resolved) is reserved for a later issue; its number is taken so that
+the parameter `wing_model` keeps its meaning.
+
+State: r (m, inertial), v = r' (m/s, inertial), q (body to inertial), w (rad/s, body).
+"""
+from math import ceil, isfinite
+
+from . import quaternion as quat
+from .parameters import Parameter, check, matrix, matrix_parameters
+
+G = 9.80665            # m/s^2, standard gravity
+WING_AVERAGED = 0
+WING_FLAPPING = 1
+
+PARAMETERS = (
+    Parameter("m", "kg", "total mass", positive=True),
+    Parameter("J1", "kg.m2", "moment of inertia about b1 (roll)", positive=True),
+    Parameter("J2", "kg.m2", "moment of inertia about b2 (pitch)", positive=True),
+    Parameter("J3", "kg.m2", "moment of inertia about b3 (yaw)", positive=True),
+    Parameter("b_w", "N.s/m", "stroke-averaged wing drag coefficient (0 switches drag off)", minimum=0.0),
+    Parameter("z_w", "m", "height of the wings' mean centre of pressure above the centre of mass"),
+    Parameter("c_yaw", "N.m.s", "yaw damping coefficient (0 switches it off)", minimum=0.0),
+    Parameter("tau_offset1", "N.m", "constant body torque about b1 from fabrication asymmetry"),
+    Parameter("tau_offset2", "N.m", "constant body torque about b2 from fabrication asymmetry"),
+    Parameter("tau_offset3", "N.m", "constant body torque about b3 from fabrication asymmetry"),
+    Parameter("r1_start", "m", "initial position on the table, n1"),
+    Parameter("r2_start", "m", "initial position on the table, n2"),
+    Parameter("yaw_start", "rad", "initial heading on the table"),
+    Parameter("wing_model", "1", "wing model: 0 stroke-averaged map (level 0), 1 flapping-resolved (level 1)",
+              minimum=0, maximum=0, integer=True),
+    Parameter("dt_internal", "s", "largest internal integration step (RK4)", positive=True, maximum=0.01),
+    Parameter("period", "s", "communication step the plant is designed for", positive=True),
+) + matrix_parameters("M_true", "true actuation map (f in N, tau in N.m, per command unit)", "1")
+
+
+class Plant:
+    """Rigid body on a table, driven by the wing model. Call `step(a, h)` to advance h seconds."""
+
+    def __init__(self, params):
+        p = check(PARAMETERS, params)
+        self.m = p["m"]
+        self.J = (p["J1"], p["J2"], p["J3"])
+        self.b_w, self.z_w, self.c_yaw = p["b_w"], p["z_w"], p["c_yaw"]
+        self.tau_offset = (p["tau_offset1"], p["tau_offset2"], p["tau_offset3"])
+        self.M_true = matrix(p, "M_true")
+        self.dt_internal = p["dt_internal"]
+        self.r = (p["r1_start"], p["r2_start"], 0.0)
+        self.v = (0.0, 0.0, 0.0)
+        self.q = quat.from_axis_angle((0.0, 0.0, 1.0), p["yaw_start"])
+        self.w = (0.0, 0.0, 0.0)
+        self.on_table = True
+        self.wrench = (0.0, 0.0, 0.0, 0.0)
+
+    def wing_wrench(self, a):
+        """(f, tau1, tau2, tau3) in N and N m from the command channels a1..a4 (level 0)."""
+        M = self.M_true
+        return tuple(M[i][0] * a[0] + M[i][1] * a[1] + M[i][2] * a[2] + M[i][3] * a[3] for i in range(4))
+
+    def step(self, a, h):
+        """Advance by h seconds with the command channels a held constant."""
+        for x in a:
+            if not isfinite(x):
+                raise ValueError(f"non-finite wing command {tuple(a)}")
+        self.wrench = self.wing_wrench(a)
+        n = max(1, ceil(h / self.dt_internal - 1e-9))
+        dt = h / n
+        for _ in range(n):
+            if self.on_table and not self._lifts_off():
+                continue
+            self.on_table = False
+            self._rk4(dt)
+            if self.r[2] <= 0.0:
+                self._touch_down()
+
+    def _lifts_off(self):
+        f = self.wrench[0]
+        return f * quat.tilt_cosine(self.q) > self.m * G
+
+    def _touch_down(self):
+        self.r = (self.r[0], self.r[1], 0.0)
+        self.v = (0.0, 0.0, 0.0)
+        self.w = (0.0, 0.0, 0.0)
+        self.on_table = True
+
+    def derivative(self, r, v, q, w):
+        """(r', v', q', w') of the free-flying body."""
+        f, t1, t2, t3 = self.wrench
+        m, (J1, J2, J3) = self.m, self.J
+        (R11, R12, R13), (R21, R22, R23), (R31, R32, R33) = quat.to_matrix(q)
+        w1, w2, w3 = w
+        # Velocity of the centre of pressure p_w = (0, 0, z_w), in the body frame.
+        z = self.z_w
+        vw1 = R11 * v[0] + R21 * v[1] + R31 * v[2] + w2 * z
+        vw2 = R12 * v[0] + R22 * v[1] + R32 * v[2] - w1 * z
+        Fd1, Fd2 = -self.b_w * vw1, -self.b_w * vw2
+        # Body force (Fd1, Fd2, f) to inertial acceleration.
+        dv = ((R11 * Fd1 + R12 * Fd2 + R13 * f) / m,
+              (R21 * Fd1 + R22 * Fd2 + R23 * f) / m,
+              (R31 * Fd1 + R32 * Fd2 + R33 * f) / m - G)
+        q0, q1, q2, q3 = q
+        dq = (0.5 * (-q1 * w1 - q2 * w2 - q3 * w3),
+              0.5 * (q0 * w1 + q2 * w3 - q3 * w2),
+              0.5 * (q0 * w2 - q1 * w3 + q3 * w1),
+              0.5 * (q0 * w3 + q1 * w2 - q2 * w1))
+        o1, o2, o3 = self.tau_offset
+        # tau_aero = p_w x F_d - c_yaw w3 b3
+        T1 = t1 + o1 - z * Fd2
+        T2 = t2 + o2 + z * Fd1
+        T3 = t3 + o3 - self.c_yaw * w3
+        dw = ((T1 - (w2 * J3 * w3 - w3 * J2 * w2)) / J1,
+              (T2 - (w3 * J1 * w1 - w1 * J3 * w3)) / J2,
+              (T3 - (w1 * J2 * w2 - w2 * J1 * w1)) / J3)
+        return v, dv, dq, dw
+
+    def _rk4(self, dt):
+        r, v, q, w = self.r, self.v, self.q, self.w
+        k1 = self.derivative(r, v, q, w)
+        k2 = self.derivative(*_advance((r, v, q, w), k1, 0.5 * dt))
+        k3 = self.derivative(*_advance((r, v, q, w), k2, 0.5 * dt))
+        k4 = self.derivative(*_advance((r, v, q, w), k3, dt))
+        c = dt / 6.0
+        r, v, q, w = (tuple(x + c * (d1 + 2 * d2 + 2 * d3 + d4) for x, d1, d2, d3, d4 in zip(*parts))
+                      for parts in zip((r, v, q, w), k1, k2, k3, k4))
+        self.r, self.v, self.q, self.w = r, v, quat.normalize(q), w
+
+
+def _advance(state, slope, dt):
+    return tuple(tuple(x + dt * d for x, d in zip(xs, ds)) for xs, ds in zip(state, slope))

@@ -1,0 +1,102 @@
+"""Unit quaternions and rotations, scalar first, Hamilton product.
+
+A quaternion q = (q0, q1, q2, q3) maps body vectors to inertial ones: x_N = R(q) x_B.
+Everything works on plain tuples of floats: the rig calls these 2000 times a second and
+numpy's per-call overhead on 3-vectors is larger than the arithmetic.
+"""
+from math import asin, atan2, cos, sin, sqrt
+
+IDENTITY = (1.0, 0.0, 0.0, 0.0)
+
+
+def multiply(a, b):
+    """Hamilton product a * b."""
+    a0, a1, a2, a3 = a
+    b0, b1, b2, b3 = b
+    return (a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
+            a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
+            a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
+            a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0)
+
+
+def conjugate(q):
+    """Inverse of a unit quaternion."""
+    return (q[0], -q[1], -q[2], -q[3])
+
+
+def normalize(q):
+    n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+
+
+def from_axis_angle(axis, angle):
+    """Rotation by `angle` (rad) about the unit vector `axis`."""
+    s = sin(0.5 * angle)
+    return (cos(0.5 * angle), axis[0] * s, axis[1] * s, axis[2] * s)
+
+
+def from_rotation_vector(v):
+    """exp of the rotation vector v (rad): the rotation by |v| about v / |v|."""
+    angle = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    if angle < 1e-12:
+        return normalize((1.0, 0.5 * v[0], 0.5 * v[1], 0.5 * v[2]))
+    return from_axis_angle((v[0] / angle, v[1] / angle, v[2] / angle), angle)
+
+
+def to_matrix(q):
+    """Rotation matrix R(q) as a tuple of rows (body to inertial)."""
+    q0, q1, q2, q3 = q
+    return ((1 - 2 * (q2 * q2 + q3 * q3), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)),
+            (2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1 * q1 + q3 * q3), 2 * (q2 * q3 - q0 * q1)),
+            (2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1 * q1 + q2 * q2)))
+
+
+def from_matrix(R):
+    """Unit quaternion (q0 >= 0) of a rotation matrix, robust for every attitude.
+
+    Shepperd's method: take the square root of the largest of the four diagonal
+    combinations, so the division is never by a small number.
+    """
+    (r11, r12, r13), (r21, r22, r23), (r31, r32, r33) = R
+    trace = r11 + r22 + r33
+    if trace >= r11 and trace >= r22 and trace >= r33:
+        s = 2.0 * sqrt(1.0 + trace)
+        q = (0.25 * s, (r32 - r23) / s, (r13 - r31) / s, (r21 - r12) / s)
+    elif r11 >= r22 and r11 >= r33:
+        s = 2.0 * sqrt(1.0 + r11 - r22 - r33)
+        q = ((r32 - r23) / s, 0.25 * s, (r12 + r21) / s, (r13 + r31) / s)
+    elif r22 >= r33:
+        s = 2.0 * sqrt(1.0 + r22 - r11 - r33)
+        q = ((r13 - r31) / s, (r12 + r21) / s, 0.25 * s, (r23 + r32) / s)
+    else:
+        s = 2.0 * sqrt(1.0 + r33 - r11 - r22)
+        q = ((r21 - r12) / s, (r13 + r31) / s, (r23 + r32) / s, 0.25 * s)
+    q = normalize(q)
+    return q if q[0] >= 0.0 else (-q[0], -q[1], -q[2], -q[3])
+
+
+def from_euler_zyx(yaw, pitch, roll):
+    """Quaternion of the ZYX (yaw, then pitch, then roll) Euler angles (rad)."""
+    return multiply(multiply(from_axis_angle((0.0, 0.0, 1.0), yaw),
+                             from_axis_angle((0.0, 1.0, 0.0), pitch)),
+                    from_axis_angle((1.0, 0.0, 0.0), roll))
+
+
+def to_euler_zyx(q):
+    """(yaw, pitch, roll) in rad, ZYX convention; for people (plots, summaries) only."""
+    q0, q1, q2, q3 = q
+    yaw = atan2(2 * (q0 * q3 + q1 * q2), 1 - 2 * (q2 * q2 + q3 * q3))
+    pitch = asin(max(-1.0, min(1.0, 2 * (q0 * q2 - q3 * q1))))
+    roll = atan2(2 * (q0 * q1 + q2 * q3), 1 - 2 * (q1 * q1 + q2 * q2))
+    return yaw, pitch, roll
+
+
+def yaw_of(q):
+    """ZYX yaw (rad) of q."""
+    q0, q1, q2, q3 = q
+    return atan2(2 * (q0 * q3 + q1 * q2), 1 - 2 * (q2 * q2 + q3 * q3))
+
+
+def tilt_cosine(q):
+    """b3 . n3: the cosine of the angle between the thrust axis and the vertical."""
+    return 1 - 2 * (q[1] * q[1] + q[2] * q[2])

@@ -1,0 +1,151 @@
+"""What the four FMU wrappers share: variables held in one list, units, model structure.
+
+pythonfmu's binary finds the slave class with the regular expression
+`class X(Fmi2Slave):`, so each wrapper must name its base `Fmi2Slave` literally; this module
+supplies a subclass of pythonfmu's under that name. It adds what pythonfmu 0.7.0 leaves out
+(see docs/fmi.md):
+
+- every variable's value lives in `self.values`, indexed by value reference, and
+  `get_real`/`set_real` answer from it with one list operation instead of a getter call per
+  value reference;
+- Real variables carry a unit, declared in `UnitDefinitions`;
+- `ModelStructure` lists the outputs with `dependencies=""` (an output changes only in
+  doStep, so there is no direct feedthrough and no algebraic loop) and the initial unknowns
+  (every output: each is calculated during initialisation from parameters and start values);
+- parameters are checked and handed to the component in `exit_initialization_mode`; a bad
+  one refuses initialisation with a message naming it; a failing step logs why at error
+  level and returns fmi2Discard (a Python exception would be fmi2Fatal).
+"""
+from math import ceil
+from xml.etree.ElementTree import Element, SubElement
+
+from components.parameters import BASE_UNITS
+from pythonfmu import Fmi2Slave as PythonFmuSlave
+from pythonfmu import Fmi2Causality, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+
+
+class RealWithUnit(Real):
+    def __init__(self, name, unit, **kwargs):
+        if unit not in BASE_UNITS:
+            raise ValueError(f"variable {name}: unit {unit!r} is not in BASE_UNITS")
+        super().__init__(name, **kwargs)
+        self.unit = unit
+
+    def to_xml(self):
+        node = super().to_xml()
+        node.find("Real").set("unit", self.unit)
+        return node
+
+
+class Fmi2Slave(PythonFmuSlave):
+    """Base of the wrappers. A subclass declares its variables in __init__ and implements
+    `start(parameters)` (build the component) and `step(t, h)` (advance it, write outputs)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.values = []
+        self.declared = ()
+
+    # -- declaring variables -------------------------------------------------------------
+    def _add(self, variable, value):
+        vr = len(self.values)
+        self.values.append(value)
+        variable.getter = lambda: self.values[vr]
+        variable.setter = lambda x: self.values.__setitem__(vr, x)
+        self.register_variable(variable)
+        return vr
+
+    def declare_parameters(self, declared, defaults):
+        """Every model parameter as an FMI parameter (fixed: settable before initialisation)."""
+        self.declared = declared
+        self.parameter_vr = {}
+        for p in declared:
+            kind = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+                        initial=Fmi2Initial.exact, description=p.description)
+            if p.integer:
+                variable = Integer(p.name, **kind)
+            else:
+                variable = RealWithUnit(p.name, p.unit, **kind)
+            self.parameter_vr[p.name] = self._add(variable, defaults[p.name])
+
+    def declare_inputs(self, *specs):
+        """Inputs (name, unit, description, start); returns the slice of their values."""
+        first = len(self.values)
+        for name, unit, description, start in specs:
+            self._add(RealWithUnit(name, unit, causality=Fmi2Causality.input, description=description,
+                                   variability=Fmi2Variability.continuous, start=start), start)
+        return slice(first, len(self.values))
+
+    def declare_outputs(self, variability, *specs):
+        """Outputs (name, unit, description); returns the slice of their values."""
+        first = len(self.values)
+        for name, unit, description in specs:
+            self._add(RealWithUnit(name, unit, causality=Fmi2Causality.output, description=description,
+                                   variability=variability), 0.0)
+        return slice(first, len(self.values))
+
+    # -- FMI ------------------------------------------------------------------------------
+    def get_real(self, vrs):
+        values = self.values
+        return [values[vr] for vr in vrs]
+
+    def set_real(self, vrs, values):
+        own = self.values
+        for vr, x in zip(vrs, values):
+            own[vr] = x
+
+    get_integer = get_real
+    set_integer = set_real
+
+    def exit_initialization_mode(self):
+        parameters = {p.name: self.values[self.parameter_vr[p.name]] for p in self.declared}
+        try:
+            self.start(parameters)
+        except ValueError as error:
+            raise ValueError(f"{self.instance_name}: refused initialisation: {error}") from None
+
+    def do_step(self, current_time, step_size):
+        try:
+            self.step(current_time, step_size)
+        except ValueError as error:
+            self.log(f"{self.instance_name} at t = {current_time:.6f} s: {error}", Fmi2Status.error)
+            return False
+        return True
+
+    # -- model description ----------------------------------------------------------------
+    def to_xml(self, model_options=dict()):
+        root = super().to_xml(model_options)
+        units = Element("UnitDefinitions")
+        for unit in sorted({v.unit for v in self.vars.values() if isinstance(v, RealWithUnit)}):
+            node = SubElement(units, "Unit", name=unit)
+            if BASE_UNITS[unit]:
+                SubElement(node, "BaseUnit", {k: str(e) for k, e in BASE_UNITS[unit].items()})
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
+        structure = root.find("ModelStructure")
+        outputs = structure.find("Outputs")
+        if outputs is not None:
+            initial = SubElement(structure, "InitialUnknowns")
+            for unknown in outputs:
+                unknown.set("dependencies", "")
+                SubElement(initial, "Unknown", index=unknown.get("index"))
+        return root
+
+
+class SampleClock:
+    """The sample instants k * period that fall in a host's step [t, t + h).
+
+    A host may step an FMU with a smaller communication step than its period; the FMU still
+    samples at its own rate. Instants are found by integer rounding with a tolerance of
+    1e-6 period, so float time stamps from any host land on the right sample.
+    """
+
+    def __init__(self, period):
+        self.period = period
+
+    def instants(self, t, h):
+        T = self.period
+        first = ceil(t / T - 1e-6)
+        end = ceil((t + h) / T - 1e-6)
+        return [k * T for k in range(first, end)]

@@ -1,0 +1,53 @@
+"""Regenerate `ssp/` (SystemStructure.ssd and every parameter set) from the code.
+
+    python -m tools.sspgen          # rewrite ssp/
+    python -m tools.sspgen --check  # exit 1 if ssp/ differs from what the code gives
+
+The committed files are what other FMI hosts read; this keeps them in step with
+`components/robots.py` and `tools/scenarios.py`.
+"""
+import argparse
+import filecmp
+import sys
+import tempfile
+from pathlib import Path
+
+from .build import ROOT, build_fmus
+from .scenarios import PARAMETER_SETS, SCENARIOS
+from .ssp import write_ssp_folder
+
+SSP_FOLDER = ROOT / "ssp"
+DEFAULT_SET = "robobee-hover"
+
+
+def generate(folder, fmu_dir):
+    write_ssp_folder(folder, fmu_dir, PARAMETER_SETS, DEFAULT_SET, SCENARIOS[DEFAULT_SET].stop_time)
+
+
+def differences(folder_a, folder_b):
+    """Relative paths of the .ssd/.ssv files that differ between two folders (or exist in one)."""
+    files = lambda f: {p.relative_to(f) for p in Path(f).rglob("*.ss[dv]")}
+    a, b = files(folder_a), files(folder_b)
+    return sorted(str(p) for p in (a ^ b) | {p for p in a & b
+                                               if not filecmp.cmp(Path(folder_a) / p, Path(folder_b) / p, shallow=False)})
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--check", action="store_true")
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        fmus = build_fmus(Path(tmp) / "build")
+        fmu_dir = next(iter(fmus.values())).parent
+        if not args.check:
+            generate(SSP_FOLDER, fmu_dir)
+            return 0
+        generate(Path(tmp) / "ssp", fmu_dir)
+        stale = differences(SSP_FOLDER, Path(tmp) / "ssp")
+        for path in stale:
+            print(f"ssp/{path} is out of date: run python -m tools.sspgen", file=sys.stderr)
+        return 1 if stale else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
