@@ -25,6 +25,7 @@ CUTOFF_BOX = 1
 CUTOFF_TILT = 2
 CUTOFF_REASONS = {CUTOFF_NONE: "", CUTOFF_BOX: "left the safety box", CUTOFF_TILT: "tilted past the limit"}
 
+ZERO = (0.0, 0.0, 0.0)
 YAW_OPEN_LOOP = 0
 YAW_HOLD = 1
 
@@ -93,11 +94,17 @@ class Reference:
             a, b, t0, T = self.start, self.hover, self.t_takeoff, self.t_climb
         else:
             a, b, t0, T = self.hover, self.land, self.t_land, self.t_descent
-        s, ds, dds = smooth_step((t - t0) / T)
-        d = (b[0] - a[0], b[1] - a[1], b[2] - a[2])
-        return (tuple(a[i] + d[i] * s for i in range(3)),
-                tuple(d[i] * ds / T for i in range(3)),
-                tuple(d[i] * dds / (T * T) for i in range(3)))
+        tau = (t - t0) / T
+        if tau <= 0.0:
+            return a, ZERO, ZERO
+        if tau >= 1.0:
+            return b, ZERO, ZERO
+        s, ds, dds = smooth_step(tau)
+        d1, d2, d3 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+        ds, dds = ds / T, dds / (T * T)
+        return ((a[0] + d1 * s, a[1] + d2 * s, a[2] + d3 * s),
+                (d1 * ds, d2 * ds, d3 * ds),
+                (d1 * dds, d2 * dds, d3 * dds))
 
 
 class Controller:
@@ -130,36 +137,39 @@ class Controller:
         self.wrench = (0.0, 0.0, 0.0, 0.0)
 
     def update(self, t, r, v, q, w):
-        for x in (*r, *v, *q, *w):
-            if not isfinite(x):
-                raise ValueError(f"non-finite measurement r={r} v={v} q={q} w={w}")
+        if not isfinite(sum(r) + sum(v) + sum(q) + sum(w)):
+            raise ValueError(f"non-finite measurement r={tuple(r)} v={tuple(v)} q={tuple(q)} w={tuple(w)}")
         rd, vd, ad = self.reference(t)
         self.rd = rd
-        if self.cutoff == CUTOFF_NONE and self.t_on <= t < self.t_off:
+        powered = self.t_on <= t < self.t_off
+        if powered and self.cutoff == CUTOFF_NONE:
             self.cutoff = self._safety(r, q)
-        if self.cutoff != CUTOFF_NONE or not self.t_on <= t < self.t_off:
+        if not powered or self.cutoff != CUTOFF_NONE:
             self.wrench = (0.0, 0.0, 0.0, 0.0)
             return self.wrench
         e = (r[0] - rd[0], r[1] - rd[1], r[2] - rd[2])
-        if r[2] > self.airborne_altitude:
-            limit = self.integral_limit
-            for i in range(3):
-                if self.Ki[i] > 0.0:
-                    bound = limit / self.Ki[i]
-                    self.integral[i] = min(max(self.integral[i] + e[i] * self.T, -bound), bound)
         Kp, Kd, Ki, I, m = self.Kp, self.Kd, self.Ki, self.integral, self.m
-        fa = [-Kp[i] * e[i] - Kd[i] * (v[i] - vd[i]) - Ki[i] * I[i] + m * ad[i] for i in range(3)]
+        if r[2] > self.airborne_altitude:
+            limit, T = self.integral_limit, self.T
+            for i in (0, 1, 2):
+                if Ki[i] > 0.0:
+                    bound = limit / Ki[i]
+                    I[i] = min(max(I[i] + e[i] * T, -bound), bound)
+        fa = [-Kp[i] * e[i] - Kd[i] * (v[i] - vd[i]) - Ki[i] * I[i] + m * ad[i] for i in (0, 1, 2)]
         fa[2] += m * G
         if not self.lateral:
             fa[0] = fa[1] = 0.0
-        R = quat.to_matrix(q)
-        f = fa[0] * R[0][2] + fa[1] * R[1][2] + fa[2] * R[2][2]
+        q0, q1, q2, q3 = q
+        b3 = (2 * (q1 * q3 + q0 * q2), 2 * (q2 * q3 - q0 * q1), 1 - 2 * (q1 * q1 + q2 * q2))
+        f = fa[0] * b3[0] + fa[1] * b3[1] + fa[2] * b3[2]
         psi = self.psi_ref if self.hold_yaw else quat.yaw_of(q)
-        qd = desired_attitude(fa, psi)
-        qe = quat.multiply(quat.conjugate(qd), q)
+        qe = quat.multiply(quat.conjugate(desired_attitude(fa, psi)), q)
         sign = 1.0 if qe[0] >= 0.0 else -1.0
         K1, K2 = self.K1, self.K2
-        self.wrench = (f,) + tuple(-K1[i] * sign * qe[i + 1] - K2[i] * w[i] for i in range(3))
+        self.wrench = (f,
+                       -K1[0] * sign * qe[1] - K2[0] * w[0],
+                       -K1[1] * sign * qe[2] - K2[1] * w[1],
+                       -K1[2] * sign * qe[3] - K2[2] * w[2])
         return self.wrench
 
     def _safety(self, r, q):

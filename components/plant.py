@@ -62,14 +62,13 @@ class Plant:
 
     def wing_wrench(self, a):
         """(f, tau1, tau2, tau3) in N and N m from the command channels a1..a4 (level 0)."""
-        M = self.M_true
-        return tuple(M[i][0] * a[0] + M[i][1] * a[1] + M[i][2] * a[2] + M[i][3] * a[3] for i in range(4))
+        a1, a2, a3, a4 = a
+        return tuple(row[0] * a1 + row[1] * a2 + row[2] * a3 + row[3] * a4 for row in self.M_true)
 
     def step(self, a, h):
         """Advance by h seconds with the command channels a held constant."""
-        for x in a:
-            if not isfinite(x):
-                raise ValueError(f"non-finite wing command {tuple(a)}")
+        if not isfinite(sum(a)):
+            raise ValueError(f"non-finite wing command {tuple(a)}")
         self.wrench = self.wing_wrench(a)
         n = max(1, ceil(h / self.dt_internal - 1e-9))
         dt = h / n
@@ -91,47 +90,52 @@ class Plant:
         self.w = (0.0, 0.0, 0.0)
         self.on_table = True
 
-    def derivative(self, r, v, q, w):
-        """(r', v', q', w') of the free-flying body."""
+    def derivative(self, s):
+        """Time derivative of the free-flying body's state s = (r, v, q, w), 13 floats."""
         f, t1, t2, t3 = self.wrench
         m, (J1, J2, J3) = self.m, self.J
-        (R11, R12, R13), (R21, R22, R23), (R31, R32, R33) = quat.to_matrix(q)
-        w1, w2, w3 = w
-        # Velocity of the centre of pressure p_w = (0, 0, z_w), in the body frame.
-        z = self.z_w
-        vw1 = R11 * v[0] + R21 * v[1] + R31 * v[2] + w2 * z
-        vw2 = R12 * v[0] + R22 * v[1] + R32 * v[2] - w1 * z
-        Fd1, Fd2 = -self.b_w * vw1, -self.b_w * vw2
-        # Body force (Fd1, Fd2, f) to inertial acceleration.
-        dv = ((R11 * Fd1 + R12 * Fd2 + R13 * f) / m,
-              (R21 * Fd1 + R22 * Fd2 + R23 * f) / m,
-              (R31 * Fd1 + R32 * Fd2 + R33 * f) / m - G)
-        q0, q1, q2, q3 = q
-        dq = (0.5 * (-q1 * w1 - q2 * w2 - q3 * w3),
-              0.5 * (q0 * w1 + q2 * w3 - q3 * w2),
-              0.5 * (q0 * w2 - q1 * w3 + q3 * w1),
-              0.5 * (q0 * w3 + q1 * w2 - q2 * w1))
+        _, _, _, v1, v2, v3, q0, q1, q2, q3, w1, w2, w3 = s
+        # R(q), body to inertial
+        R11 = 1 - 2 * (q2 * q2 + q3 * q3)
+        R12 = 2 * (q1 * q2 - q0 * q3)
+        R13 = 2 * (q1 * q3 + q0 * q2)
+        R21 = 2 * (q1 * q2 + q0 * q3)
+        R22 = 1 - 2 * (q1 * q1 + q3 * q3)
+        R23 = 2 * (q2 * q3 - q0 * q1)
+        R31 = 2 * (q1 * q3 - q0 * q2)
+        R32 = 2 * (q2 * q3 + q0 * q1)
+        R33 = 1 - 2 * (q1 * q1 + q2 * q2)
+        # Stroke-averaged drag at the centre of pressure p_w = (0, 0, z_w), body frame.
+        z, b = self.z_w, self.b_w
+        Fd1 = -b * (R11 * v1 + R21 * v2 + R31 * v3 + w2 * z)
+        Fd2 = -b * (R12 * v1 + R22 * v2 + R32 * v3 - w1 * z)
         o1, o2, o3 = self.tau_offset
         # tau_aero = p_w x F_d - c_yaw w3 b3
         T1 = t1 + o1 - z * Fd2
         T2 = t2 + o2 + z * Fd1
         T3 = t3 + o3 - self.c_yaw * w3
-        dw = ((T1 - (w2 * J3 * w3 - w3 * J2 * w2)) / J1,
-              (T2 - (w3 * J1 * w1 - w1 * J3 * w3)) / J2,
-              (T3 - (w1 * J2 * w2 - w2 * J1 * w1)) / J3)
-        return v, dv, dq, dw
+        return (v1, v2, v3,
+                (R11 * Fd1 + R12 * Fd2 + R13 * f) / m,
+                (R21 * Fd1 + R22 * Fd2 + R23 * f) / m,
+                (R31 * Fd1 + R32 * Fd2 + R33 * f) / m - G,
+                0.5 * (-q1 * w1 - q2 * w2 - q3 * w3),
+                0.5 * (q0 * w1 + q2 * w3 - q3 * w2),
+                0.5 * (q0 * w2 - q1 * w3 + q3 * w1),
+                0.5 * (q0 * w3 + q1 * w2 - q2 * w1),
+                (T1 - (J3 - J2) * w2 * w3) / J1,
+                (T2 - (J1 - J3) * w3 * w1) / J2,
+                (T3 - (J2 - J1) * w1 * w2) / J3)
 
     def _rk4(self, dt):
-        r, v, q, w = self.r, self.v, self.q, self.w
-        k1 = self.derivative(r, v, q, w)
-        k2 = self.derivative(*_advance((r, v, q, w), k1, 0.5 * dt))
-        k3 = self.derivative(*_advance((r, v, q, w), k2, 0.5 * dt))
-        k4 = self.derivative(*_advance((r, v, q, w), k3, dt))
+        s = (*self.r, *self.v, *self.q, *self.w)
+        f = self.derivative
+        k1 = f(s)
+        k2 = f([x + 0.5 * dt * d for x, d in zip(s, k1)])
+        k3 = f([x + 0.5 * dt * d for x, d in zip(s, k2)])
+        k4 = f([x + dt * d for x, d in zip(s, k3)])
         c = dt / 6.0
-        r, v, q, w = (tuple(x + c * (d1 + 2 * d2 + 2 * d3 + d4) for x, d1, d2, d3, d4 in zip(*parts))
-                      for parts in zip((r, v, q, w), k1, k2, k3, k4))
-        self.r, self.v, self.q, self.w = r, v, quat.normalize(q), w
+        s = [x + c * (a + 2.0 * (b + e) + g) for x, a, b, e, g in zip(s, k1, k2, k3, k4)]
+        self.r, self.v, self.w = tuple(s[0:3]), tuple(s[3:6]), tuple(s[10:13])
+        self.q = quat.normalize(s[6:10])
 
 
-def _advance(state, slope, dt):
-    return tuple(tuple(x + dt * d for x, d in zip(xs, ds)) for xs, ds in zip(state, slope))

@@ -1,26 +1,58 @@
-"""The `fwmav` command line."""
+"""fwmav: the FMI co-simulation rig for insect-scale flapping-wing robots."""
 import argparse
+import json
 import sys
 
-from .build import build_fmus
+from .master import MasterError
+from .run import EXIT_CODES, RunError, build_all, parse_overrides, run
+from .scenarios import SCENARIOS
+from .ssp import SspError
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="fwmav", description=__doc__)
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     commands = parser.add_subparsers(dest="command", required=True)
-    build = commands.add_parser("build", help="build the four FMUs")
+    build = commands.add_parser("build", help="build the four FMUs and one .ssp archive per scenario")
     build.add_argument("--out", default="build", help="output folder (default build/)")
+    commands.add_parser("list", help="list the scenarios")
+    go = commands.add_parser("run", help="run a scenario or an .ssp archive")
+    go.add_argument("target", metavar="SCENARIO|PATH.ssp")
+    go.add_argument("--stop-time", type=float, help="s (default: the scenario's)")
+    go.add_argument("--out", help="result folder (default results/<scenario>/)")
+    go.add_argument("--set", action="append", metavar="component.param=value", help="override a parameter")
+    go.add_argument("--build", default="build", help="where the FMUs and archives are built (default build/)")
+    go.add_argument("--base-step", type=float, help="master base step in s (default: gcd of the step sizes)")
+    go.add_argument("--record-every", type=int, default=1, help="record every N-th base tick (default 1)")
     args = parser.parse_args(argv)
     try:
         if args.command == "build":
-            for name, path in build_fmus(args.out).items():
+            for name, path in build_all(args.out).items():
                 print(f"{name}: {path}")
+            print(f"archives: {args.out}/ssp/{{{','.join(SCENARIOS)}}}.ssp")
+        elif args.command == "list":
+            width = max(map(len, SCENARIOS))
+            for s in SCENARIOS.values():
+                print(f"{s.name:<{width}}  {s.summary}")
+        elif args.command == "run":
+            summary, out = run(args.target, out=args.out, stop_time=args.stop_time,
+                               overrides=parse_overrides(args.set), build_dir=args.build,
+                               base_step=args.base_step, record_every=args.record_every, progress=True)
+            print(json.dumps(summary, indent=2))
+            print(f"results in {out}/ (result.csv, summary.json, figure.png)")
+            if summary["status"] != "completed":
+                print(f"fwmav: {summary['status']}: {summary['reason']}", file=sys.stderr)
+            return EXIT_CODES[summary["status"]]
         return 0
-    except Exception as error:
+    except (RunError, MasterError, SspError) as error:
         if args.debug:
             raise
         print(f"fwmav: error: {error}", file=sys.stderr)
+        return 1
+    except Exception as error:
+        if args.debug:
+            raise
+        print(f"fwmav: error: {type(error).__name__}: {error} (run with --debug for the traceback)", file=sys.stderr)
         return 1
 
 

@@ -233,16 +233,15 @@ class Master:
         for fmu in fmus:
             _read_outputs(fmu, bus)
         stops = [bus_index[tuple(s.split(".", 1))] for s in self.stop_signals]
-        rows = np.empty((n_ticks // self.record_every + 2, len(columns)))
-        n_rows, status, reason, tick = 0, STATUS_COMPLETED, "reached the stop time", 0
+        rows, times = [], []
+        status, reason, tick = STATUS_COMPLETED, "reached the stop time", 0
         every = self.record_every
         started = time.perf_counter()
         report = max(1, n_ticks // 100)
         while tick < n_ticks:
             if tick % every == 0:
-                rows[n_rows, 0] = tick * base
-                rows[n_rows, 1:] = bus
-                n_rows += 1
+                times.append(tick)
+                rows.append(bus[:])
             t = tick * self.base_ns / NANOSECONDS
             due = schedule[tick % period]
             failed = None
@@ -270,11 +269,12 @@ class Master:
                 break
             if progress and tick % report == 0:
                 progress(tick / n_ticks)
-        if n_rows == 0 or rows[n_rows - 1, 0] != tick * base:
-            rows[n_rows, 0] = tick * base
-            rows[n_rows, 1:] = bus
-            n_rows += 1
-        return Result(status, tick * base, reason, columns, rows[:n_rows], time.perf_counter() - started)
+        if not times or times[-1] != tick:
+            times.append(tick)
+            rows.append(bus[:])
+        wall = time.perf_counter() - started
+        data = np.column_stack((np.array(times) * base, np.array(rows)))
+        return Result(status, tick * base, reason, columns, data, wall)
 
 
 def _read_outputs(fmu, bus):

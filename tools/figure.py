@@ -1,0 +1,35 @@
+"""figure.png of a run, in the paper's style: reference dashed, measured solid, per axis."""
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from components.quaternion import to_euler_zyx  # noqa: E402
+
+
+def plot(result, summary, path):
+    col = {name: i for i, name in enumerate(result.columns)}
+    d = result.data
+    t = d[:, 0]
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    for ax, i in zip(axes[:3], (1, 2, 3)):
+        ax.plot(t, 100 * d[:, col[f"controller.rd{i}"]], "k--", lw=1, label="reference")
+        ax.plot(t, 100 * d[:, col[f"mocap.r{i}_meas"]], "C0", lw=1, label="measured")
+        ax.set_ylabel(f"$r_{i}$ (cm)")
+    axes[0].legend(loc="upper right", fontsize=8)
+    euler = np.degrees([to_euler_zyx(d[k, [col[f"plant.q{j}"] for j in range(4)]]) for k in range(len(d))])
+    axes[3].plot(t, euler[:, 2], "C1", lw=1, label="roll")
+    axes[3].plot(t, euler[:, 1], "C2", lw=1, label="pitch")
+    axes[3].set_ylabel("angle (deg)")
+    axes[3].legend(loc="upper right", fontsize=8)
+    axes[3].set_xlabel("time (s)")
+    if summary["status"] != "completed":
+        for ax in axes:
+            ax.axvline(summary["end_time"], color="r", lw=1)
+        axes[0].annotate(summary["status"].replace("_", " "), (summary["end_time"], 0.95),
+                         xycoords=("data", "axes fraction"), color="r", ha="right", va="top", fontsize=8)
+    fig.suptitle(f"{summary['scenario']} ({summary['robot']}): {summary['status']}, {summary['end_time']:.2f} s")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

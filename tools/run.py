@@ -1,0 +1,169 @@
+"""`fwmav run`: one co-simulation, its result.csv, summary.json and figure.png."""
+import json
+import math
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from components.controller import CUTOFF_REASONS
+from components.quaternion import to_euler_zyx
+
+from .build import ROOT, build_fmus
+from .master import STATUS_ERROR, STATUS_SAFETY_CUTOFF, Master, MasterError, Result
+from .scenarios import SCENARIOS
+from .ssp import SspError, open_system, pack_archive
+
+STOP_SIGNALS = ("controller.safety_cutoff",)
+EXIT_CODES = {"completed": 0, STATUS_ERROR: 1, STATUS_SAFETY_CUTOFF: 3}
+SOURCES = [ROOT / "components", ROOT / "fmus", ROOT / "ssp"]
+
+
+class RunError(Exception):
+    """A run cannot start: unknown scenario, bad option. The message says what and where."""
+
+
+def build_all(out):
+    """Build the four FMUs and one .ssp archive per scenario into `out`."""
+    out = Path(out)
+    fmus = build_fmus(out)
+    for scenario in SCENARIOS.values():
+        pack_archive(out / "ssp" / f"{scenario.name}.ssp", ROOT / "ssp", out / "fmus", scenario.name,
+                     scenario.parameters(), scenario.stop_time)
+    return fmus
+
+
+def _is_stale(archive):
+    if not archive.is_file():
+        return True
+    built = archive.stat().st_mtime
+    return any(p.stat().st_mtime > built for folder in SOURCES for p in folder.rglob("*") if p.is_file())
+
+
+def resolve(target, build_dir):
+    """(archive path, scenario or None) for a scenario name or a path to an .ssp."""
+    if target.endswith(".ssp") or "/" in target:
+        path = Path(target)
+        if not path.is_file():
+            raise RunError(f"{target}: no such file")
+        return path, None
+    if target not in SCENARIOS:
+        raise RunError(f"unknown scenario {target!r} (scenarios: {', '.join(SCENARIOS)})")
+    archive = Path(build_dir) / "ssp" / f"{target}.ssp"
+    if _is_stale(archive):
+        build_all(build_dir)
+    return archive, SCENARIOS[target]
+
+
+def parse_overrides(assignments):
+    """["plant.m=8e-5", ...] -> {"plant.m": 8e-5}."""
+    overrides = {}
+    for text in assignments or ():
+        name, sep, value = text.partition("=")
+        if not sep or "." not in name:
+            raise RunError(f"--set {text!r}: expected component.parameter=value")
+        try:
+            overrides[name.strip()] = float(value)
+        except ValueError:
+            raise RunError(f"--set {text!r}: {value!r} is not a number") from None
+    return overrides
+
+
+def run(target, out=None, stop_time=None, overrides=None, build_dir="build", base_step=None,
+        record_every=1, progress=False):
+    """Run a scenario or an .ssp; write the result folder; return (summary dict, out folder)."""
+    archive, scenario = resolve(target, build_dir)
+    name = scenario.name if scenario else archive.stem
+    out = Path(out) if out else Path("results") / name
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in ("result.csv", "summary.json", "figure.png"):
+        (out / stale).unlink(missing_ok=True)
+    summary = {"scenario": name, "robot": scenario.robot if scenario else "unknown", "status": STATUS_ERROR,
+               "end_time": 0.0, "reason": ""}
+    with tempfile.TemporaryDirectory(prefix="fwmav_") as workdir:
+        try:
+            system = open_system(archive, workdir)
+            stop = stop_time if stop_time is not None else system.stop_time
+            if stop is None or not stop > 0:
+                raise RunError(f"{archive}: no positive stop time (give --stop-time)")
+            master = Master(system, workdir, overrides=overrides, base_step=base_step,
+                            record_every=record_every, stop_signals=STOP_SIGNALS)
+            result = master.run(stop, progress=_progress_bar if progress else None)
+        except (SspError, MasterError, RunError) as error:
+            summary["reason"] = str(error)
+            _write_json(out / "summary.json", summary)
+            raise
+    if progress:
+        _progress_bar(1.0, done=True)
+    summary.update(summarize(result))
+    if scenario is None:
+        summary["robot"] = _robot_of(system)
+    _write_csv(out / "result.csv", result)
+    _write_json(out / "summary.json", summary)
+    from .figure import plot
+    plot(result, summary, out / "figure.png")
+    return summary, out
+
+
+def summarize(result: Result):
+    """The paper's figures over the airborne part of a flight, and the run's status and speed."""
+    col = {name: i for i, name in enumerate(result.columns)}
+    d = result.data
+    reason = result.reason
+    if result.status == STATUS_SAFETY_CUTOFF:
+        code = int(d[-1, col["controller.cutoff_reason"]])
+        reason = f"safety cut-off: {CUTOFF_REASONS.get(code, 'unknown reason')} ({reason})"
+    airborne = d[:, col["plant.airborne"]] > 0.5
+    figures = {"max_horizontal_error_m": None, "max_altitude_error_m": None, "max_roll_deg": None,
+               "max_pitch_deg": None, "saturated_fraction": None}
+    if airborne.any():
+        a = d[airborne]
+        e1 = a[:, col["plant.r1"]] - a[:, col["controller.rd1"]]
+        e2 = a[:, col["plant.r2"]] - a[:, col["controller.rd2"]]
+        # The landing reference ends below the table (land3 < 0) to press the robot onto it;
+        # the error counts against the reference clamped to the table, where the robot can be.
+        e3 = a[:, col["plant.r3"]] - np.maximum(a[:, col["controller.rd3"]], 0.0)
+        q = a[:, [col[f"plant.q{i}"] for i in range(4)]]
+        euler = np.array([to_euler_zyx(row) for row in q])
+        figures = {
+            "max_horizontal_error_m": float(np.max(np.hypot(e1, e2))),
+            "max_altitude_error_m": float(np.max(np.abs(e3))),
+            "max_roll_deg": float(np.degrees(np.max(np.abs(euler[:, 2])))),
+            "max_pitch_deg": float(np.degrees(np.max(np.abs(euler[:, 1])))),
+            "saturated_fraction": float(np.mean(a[:, col["actuation.saturated"]] > 0.5)),
+        }
+    return {"status": result.status, "end_time": result.end_time, "reason": reason,
+            "airborne_time_s": float(np.sum(airborne) * _row_interval(d)), **figures,
+            "wall_time_s": result.wall_time,
+            "realtime_factor": result.end_time / result.wall_time if result.wall_time > 0 else math.inf}
+
+
+def _row_interval(d):
+    return float(d[1, 0] - d[0, 0]) if len(d) > 1 else 0.0
+
+
+def _robot_of(system):
+    for component in system.components:
+        if component.name == "actuation" and "drive_layout" in component.parameters:
+            return {0: "robobee", 1: "beeplus"}.get(int(component.parameters["drive_layout"][1]), "unknown")
+    return "unknown"
+
+
+def _write_csv(path, result):
+    np.savetxt(path, result.data, delimiter=",", header=",".join(result.columns), comments="", fmt="%.17g")
+
+
+def _write_json(path, summary):
+    Path(path).write_text(json.dumps(summary, indent=2) + "\n")
+
+
+def _progress_bar(fraction, done=False):
+    if not sys.stderr.isatty():
+        return
+    width = 40
+    filled = int(round(width * fraction))
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {100 * fraction:5.1f}%")
+    if done:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
