@@ -3,8 +3,8 @@
 Each frame samples the true pose, adds white noise (sigma_r per axis on position, a random
 rotation of sigma_a per body axis on attitude), and reaches the output `latency` frames later.
 A dropped frame holds the last output and raises the dropout flag. Velocities come from the
-low-pass derivative lambda s / (s + lambda), discretised exactly (zero-order hold) at the
-frame rate, on position (v) and on the sign-continuous quaternion (q', then (0, w) = 2 q^-1 * q').
+low-pass derivative lambda s / (s + lambda), discretised exactly for the held frames, on
+position (v) and on the sign-continuous quaternion (q', then (0, w) = 2 q^-1 * q').
 """
 from collections import deque
 from math import exp
@@ -26,22 +26,28 @@ PARAMETERS = (
 
 
 class DerivativeFilter:
-    """y = lambda s / (s + lambda) u per channel, exact for an input held over each period T.
+    """y = lambda s / (s + lambda) u per channel, discretised exactly for an input held over each
+    period T: y_k is the mean of the continuous filter's output over [kT, (k+1)T).
 
-    With the low-pass state z' = lambda (u - z): y_k = lambda (u_k - z_k),
-    z_{k+1} = a z_k + (1 - a) u_k, a = exp(-lambda T). It starts at rest on its first input.
+    With the low-pass state z' = lambda (u - z), that mean is (z_{k+1} - z_k) / T:
+    y_k = (1 - a) / T (u_k - z_k), z_{k+1} = a z_k + (1 - a) u_k, a = exp(-lambda T).
+    The pole is exact, the zero sits at z = 1 and the low-frequency gain is that of s, so the
+    response matches lambda s / (s + lambda) to 0.1 % in gain below a quarter of the Nyquist
+    frequency (tests/test_mocap.py); sampling the continuous output at the instants instead
+    would overstate every derivative by (lambda T) / (1 - a), 13 % at 500 Hz and lambda = 125.
+    It starts at rest on its first input.
     """
 
     def __init__(self, lam, T):
-        self.lam = lam
         self.a = exp(-lam * T)
+        self.gain = (1.0 - self.a) / T
         self.z = None
 
     def update(self, u):
         if self.z is None:
             self.z = list(u)
-        lam, a, z = self.lam, self.a, self.z
-        y = [lam * (ui - zi) for ui, zi in zip(u, z)]
+        a, gain, z = self.a, self.gain, self.z
+        y = [gain * (ui - zi) for ui, zi in zip(u, z)]
         self.z = [a * zi + (1.0 - a) * ui for ui, zi in zip(u, z)]
         return y
 

@@ -48,7 +48,7 @@ class Result:
     wall_time: float            # s
 
 
-class _Logger:
+class FmuLog:
     """Collects the FMUs' log messages per instance, for error reports."""
 
     def __init__(self):
@@ -158,7 +158,7 @@ class Master:
 
     def run(self, stop_time, progress=None):
         """Run from 0 to stop_time (s). Returns a Result; raises MasterError only before time 0."""
-        logger = _Logger()
+        logger = FmuLog()
         fmus = []
         try:
             for spec in self.system.components:

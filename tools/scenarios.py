@@ -35,7 +35,7 @@ SCENARIOS = {s.name: s for s in (
     Scenario("beeplus-altitude", "beeplus",
              "Bee+ (Fig. 6): altitude and attitude control only, drifts until the safety box cuts the power",
              10.0,
-             {"plant": {"tau_offset1": 1e-8, "tau_offset2": -1e-8},     # fabrication asymmetry, estimate
+             {"plant": {"tau_offset1": 2e-8, "tau_offset2": -2e-8},     # fabrication asymmetry, estimate
               "controller": {**_BEEPLUS_FLIGHT, "lateral_control": 0, "box1": 0.05, "box2": 0.05}}),
     Scenario("beeplus-hover", "beeplus",
              "Bee+ (Fig. 7): full position control, take off, hover 10 cm up, land; 10 s",
