@@ -7,7 +7,7 @@ low-pass derivative lambda s / (s + lambda), discretised exactly for the held fr
 position (v) and on the sign-continuous quaternion (q', then (0, w) = 2 q^-1 * q').
 """
 from collections import deque
-from math import exp
+from math import exp, isfinite
 
 import numpy as np
 
@@ -73,6 +73,8 @@ class MotionCapture:
 
     def frame(self, r_true, q_true):
         """Take one frame of the true pose and update the outputs."""
+        if not isfinite(sum(r_true) + sum(q_true)):
+            raise ValueError(f"non-finite true pose r={tuple(r_true)} q={tuple(q_true)}")
         n = self.rng.standard_normal(6)
         missed = self.rng.random() < self.dropout_probability
         if missed:

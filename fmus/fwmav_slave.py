@@ -12,9 +12,12 @@ supplies a subclass of pythonfmu's under that name. It adds what pythonfmu 0.7.0
 - `ModelStructure` lists the outputs with `dependencies=""` (an output changes only in
   doStep, so there is no direct feedthrough and no algebraic loop) and the initial unknowns
   (every output: each is calculated during initialisation from parameters and start values);
-- parameters are checked and handed to the component in `exit_initialization_mode`; a bad
-  one refuses initialisation with a message naming it; a failing step logs why at error
-  level and returns fmi2Discard (a Python exception would be fmi2Fatal).
+- no Python exception ever leaves a slave: pythonfmu 0.7.0 turns one into fmi2Fatal, frees
+  the Python instance, and frees it again in fmi2FreeInstance, which crashes the host. So
+  parameters are checked in `exit_initialization_mode`; a bad one is logged at fmi2Error with
+  its name and value (the call itself returns fmi2OK: pythonfmu ignores the method's result)
+  and every later doStep returns fmi2Discard with the same message. A failing step logs why
+  at fmi2Error and returns fmi2Discard.
 """
 from math import ceil
 from xml.etree.ElementTree import Element, SubElement
@@ -101,16 +104,21 @@ class Fmi2Slave(PythonFmuSlave):
 
     def exit_initialization_mode(self):
         parameters = {p.name: self.values[self.parameter_vr[p.name]] for p in self.declared}
+        self.refusal = None
         try:
             self.start(parameters)
-        except ValueError as error:
-            raise ValueError(f"{self.instance_name}: refused initialisation: {error}") from None
+        except Exception as error:
+            self.refusal = f"{self.instance_name}: refused initialisation: {_describe(error)}"
+            self.log(self.refusal, Fmi2Status.error)
 
     def do_step(self, current_time, step_size):
+        if self.refusal:
+            self.log(self.refusal, Fmi2Status.error)
+            return False
         try:
             self.step(current_time, step_size)
-        except ValueError as error:
-            self.log(f"{self.instance_name} at t = {current_time:.6f} s: {error}", Fmi2Status.error)
+        except Exception as error:
+            self.log(f"{self.instance_name} at t = {current_time:.6f} s: {_describe(error)}", Fmi2Status.error)
             return False
         return True
 
@@ -131,6 +139,10 @@ class Fmi2Slave(PythonFmuSlave):
                 unknown.set("dependencies", "")
                 SubElement(initial, "Unknown", index=unknown.get("index"))
         return root
+
+
+def _describe(error):
+    return str(error) if isinstance(error, ValueError) else f"{type(error).__name__}: {error}"
 
 
 class SampleClock:

@@ -60,11 +60,16 @@ class FmuLog:
         addLoggerProxy(byref(self.callbacks))
 
     def _log(self, environment, instance, status, category, message):
-        self.messages.setdefault(instance.decode(), []).append(message.decode(errors="replace"))
+        self.messages.setdefault(instance.decode(), []).append((status, message.decode(errors="replace")))
 
     def last(self, instance):
+        """The instance's last message, or "no message"."""
         messages = self.messages.get(instance)
-        return messages[-1].replace("Fatal py exception encountered: ", "").strip() if messages else "no message"
+        return messages[-1][1].strip() if messages else "no message"
+
+    def errors(self, instance):
+        """The messages the instance logged with status fmi2Error or worse."""
+        return [text.strip() for status, text in self.messages.get(instance, ()) if status >= 3]
 
 
 class _Fmu:
@@ -83,7 +88,7 @@ class _Fmu:
         self.slave = FMU2Slave(guid=self.description.guid, unzipDirectory=unzipped,
                                modelIdentifier=self.description.coSimulation.modelIdentifier,
                                instanceName=spec.name)
-        self.slave.instantiate(callbacks=logger.callbacks)
+        self.slave.instantiate(callbacks=logger.callbacks, loggingOn=True)    # else pythonfmu drops the messages
         self.instantiated, self.initialized = True, False
 
     def variable(self, name, where):
@@ -221,8 +226,10 @@ class Master:
                 fmu.slave.enterInitializationMode()
                 fmu.slave.exitInitializationMode()
             except FMICallException:
-                raise MasterError(logger.last(fmu.name)) from None
+                raise MasterError(f"{fmu.name}: initialisation failed: {logger.last(fmu.name)}") from None
             fmu.initialized = True
+            if logger.errors(fmu.name):         # our FMUs refuse initialisation by logging an error
+                raise MasterError(logger.errors(fmu.name)[0])
 
     def _loop(self, fmus, columns, bus_index, stop_time, logger, progress):
         base = self.base_ns / NANOSECONDS

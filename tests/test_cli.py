@@ -1,0 +1,93 @@
+"""The command line on bad input: one line naming what is wrong, a non-zero exit, no traceback."""
+import json
+import shutil
+import zipfile
+
+import pytest
+
+from tools.cli import main
+
+
+def fails(capsys, *argv):
+    code = main(list(argv))
+    err = capsys.readouterr().err.strip()
+    assert code == 1
+    assert "Traceback" not in err and len(err.splitlines()) == 1, err
+    return err
+
+
+def rebuilt(build_dir, tmp_path, edit):
+    """A copy of the robobee-hover archive with one member changed by edit(name, bytes) -> bytes."""
+    source = build_dir / "ssp" / "robobee-hover.ssp"
+    target = tmp_path / "edited.ssp"
+    with zipfile.ZipFile(source) as zin, zipfile.ZipFile(target, "w") as zout:
+        for item in zin.infolist():
+            zout.writestr(item.filename, edit(item.filename, zin.read(item.filename)))
+    return target
+
+
+def test_list_names_the_three_scenarios(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert all(name in out for name in ("robobee-hover", "beeplus-altitude", "beeplus-hover"))
+
+
+def test_unknown_scenario(capsys):
+    assert "unknown scenario 'robobee-hovr'" in fails(capsys, "run", "robobee-hovr")
+
+
+def test_missing_archive(capsys, tmp_path):
+    assert "no such file" in fails(capsys, "run", str(tmp_path / "none.ssp"))
+
+
+def test_corrupt_archive(capsys, tmp_path):
+    bad = tmp_path / "bad.ssp"
+    bad.write_bytes(b"this is not a zip file")
+    assert f"{bad}: not a valid SSP archive" in fails(capsys, "run", str(bad), "--out", str(tmp_path / "out"))
+
+
+def test_corrupt_fmu_inside_the_archive(capsys, build_dir, tmp_path):
+    archive = rebuilt(build_dir, tmp_path, lambda name, data: b"garbage" if name.endswith("Plant.fmu") else data)
+    assert "component plant" in fails(capsys, "run", str(archive), "--out", str(tmp_path / "out"))
+
+
+def test_connection_to_a_variable_that_does_not_exist(capsys, build_dir, tmp_path):
+    def edit(name, data):
+        return data.replace(b'endConnector="r1"', b'endConnector="r9"', 1) if name.endswith(".ssd") else data
+    err = fails(capsys, "run", str(rebuilt(build_dir, tmp_path, edit)), "--out", str(tmp_path / "out"))
+    assert "mocap has no variable 'r9'" in err
+
+
+def test_parameter_out_of_range_names_it_and_marks_the_summary(capsys, build_dir, tmp_path):
+    err = fails(capsys, "run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path),
+                "--set", "controller.Kd3=-1")
+    assert "controller: refused initialisation: parameter Kd3 = -1.0 must be >= 0.0" in err
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "error" and "Kd3" in summary["reason"]
+
+
+def test_unknown_parameter_and_component(capsys, build_dir, tmp_path):
+    assert "component plant has no variable 'mass'" in fails(
+        capsys, "run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path), "--set", "plant.mass=1")
+    assert "no component 'wing'" in fails(
+        capsys, "run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path), "--set", "wing.m=1")
+
+
+def test_step_size_that_is_not_a_multiple_of_the_base_step(capsys, build_dir, tmp_path):
+    err = fails(capsys, "run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path),
+                "--base-step", "0.0003")
+    assert "step size 0.0005 s is not a multiple of the base step 0.0003 s" in err
+
+
+def test_debug_shows_the_traceback(build_dir, tmp_path):
+    with pytest.raises(Exception):
+        main(["--debug", "run", "robobee-hovr"])
+
+
+def test_build_writes_the_fmus_and_archives(tmp_path, capsys):
+    assert main(["build", "--out", str(tmp_path)]) == 0
+    names = sorted(p.name for p in (tmp_path / "fmus").iterdir())
+    assert names == ["Actuation.fmu", "Controller.fmu", "Mocap.fmu", "Plant.fmu"]
+    assert sorted(p.name for p in (tmp_path / "ssp").iterdir()) == [
+        "beeplus-altitude.ssp", "beeplus-hover.ssp", "robobee-hover.ssp"]
+    shutil.rmtree(tmp_path)

@@ -1,0 +1,58 @@
+"""The SSP files: in step with the code, valid against the SSP 1.0 schemas, readable back."""
+import zipfile
+
+import pytest
+from lxml import etree
+from fmpy.ssp.ssd import validate_tree
+
+from tools import sspgen
+from tools.scenarios import PARAMETER_SETS, SCENARIOS
+from tools.ssp import COMPONENTS, CONNECTIONS, SspError, extract_archive, read_system
+
+SSP = sspgen.SSP_FOLDER
+
+
+def test_committed_ssp_folder_is_what_the_code_generates(tmp_path, build_dir):
+    sspgen.generate(tmp_path, build_dir / "fmus")
+    assert sspgen.differences(SSP, tmp_path) == []
+
+
+def test_files_validate_against_the_ssp_schemas_fmpy_ships():
+    validate_tree(etree.parse(str(SSP / "SystemStructure.ssd")).getroot(), "SystemStructureDescription.xsd")
+    for path in SSP.glob("parameters/*/*.ssv"):
+        validate_tree(etree.parse(str(path)).getroot(), "SystemStructureParameterValues.xsd")
+
+
+def test_every_robot_and_scenario_has_a_complete_parameter_set():
+    assert set(PARAMETER_SETS) == {"robobee", "beeplus", *SCENARIOS}
+    for set_name in PARAMETER_SETS:
+        for component in COMPONENTS:
+            assert (SSP / "parameters" / set_name / f"{component}.ssv").is_file()
+
+
+@pytest.mark.parametrize("scenario", list(SCENARIOS))
+def test_archive_binds_its_scenario_and_reads_back(build_dir, tmp_path, scenario):
+    archive = build_dir / "ssp" / f"{scenario}.ssp"
+    ssd = extract_archive(archive, tmp_path)
+    system = read_system(ssd)
+    assert system.parameter_set == scenario
+    assert system.stop_time == SCENARIOS[scenario].stop_time
+    assert system.connections == list(CONNECTIONS)
+    steps = {c.name: c.step_size for c in system.components}
+    assert steps == {"plant": 0.0005, "actuation": 0.0005, "mocap": 0.002, "controller": 0.0005}
+    values = SCENARIOS[scenario].parameters()
+    for component in system.components:
+        for name, (_, value) in component.parameters.items():
+            assert value == values[component.name][name]
+    text = (tmp_path / "SystemStructure.ssd").read_text()
+    for prefix in ('<ssd:', '<ssc:', 'version="1.0"', '<osp:StepSizeHint'):
+        assert prefix in text
+
+
+def test_extraction_refuses_members_outside_the_folder(tmp_path):
+    archive = tmp_path / "evil.ssp"
+    with zipfile.ZipFile(archive, "w") as z:
+        z.writestr("../escaped.txt", "x")
+    with pytest.raises(SspError, match="outside the folder"):
+        extract_archive(archive, tmp_path / "x")
+    assert not (tmp_path / "escaped.txt").exists()

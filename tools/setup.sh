@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Set up fwmav in ./.venv: `bash tools/setup.sh` for running, `bash tools/setup.sh test` for the tests too.
+# Needs Python 3.11+; installs Debian's python3-venv first where venv is missing.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PYTHON=${PYTHON:-python3}
+if ! "$PYTHON" -c 'import sys; assert sys.version_info >= (3, 11)' 2>/dev/null; then
+    echo "setup: $PYTHON is not Python 3.11 or newer" >&2
+    exit 1
+fi
+if ! "$PYTHON" -m venv --help >/dev/null 2>&1 || ! "$PYTHON" -c 'import ensurepip' 2>/dev/null; then
+    if command -v apt-get >/dev/null; then
+        apt-get update -q && apt-get install -y -q python3-venv
+    else
+        echo "setup: Python's venv module is missing; install it (Debian: python3-venv)" >&2
+        exit 1
+    fi
+fi
+[ -x .venv/bin/python ] || "$PYTHON" -m venv .venv
+.venv/bin/python -m pip install -q --upgrade pip
+if [ "${1:-}" = "test" ]; then
+    .venv/bin/python -m pip install -q -e '.[test]'
+else
+    .venv/bin/python -m pip install -q -e .
+fi
