@@ -75,7 +75,7 @@ class MotionCapture:
         """Take one frame of the true pose and update the outputs."""
         if not isfinite(sum(r_true) + sum(q_true)):
             raise ValueError(f"non-finite true pose r={tuple(r_true)} q={tuple(q_true)}")
-        n = self.rng.standard_normal(6)
+        n = self.rng.standard_normal(6).tolist()
         missed = self.rng.random() < self.dropout_probability
         if missed:
             measured = None

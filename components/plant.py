@@ -52,18 +52,28 @@ class Plant:
         self.b_w, self.z_w, self.c_yaw = p["b_w"], p["z_w"], p["c_yaw"]
         self.tau_offset = (p["tau_offset1"], p["tau_offset2"], p["tau_offset3"])
         self.M_true = matrix(p, "M_true")
+        self.constants = (self.m, *self.J, self.b_w, self.z_w, self.c_yaw, *self.tau_offset)
         self.dt_internal = p["dt_internal"]
-        self.r = (p["r1_start"], p["r2_start"], 0.0)
-        self.v = (0.0, 0.0, 0.0)
-        self.q = quat.from_axis_angle((0.0, 0.0, 1.0), p["yaw_start"])
-        self.w = (0.0, 0.0, 0.0)
+        # state = (r, v, q, w): 13 floats, one list, so that a step packs nothing
+        self.state = [p["r1_start"], p["r2_start"], 0.0, 0.0, 0.0, 0.0,
+                      *quat.from_axis_angle((0.0, 0.0, 1.0), p["yaw_start"]), 0.0, 0.0, 0.0]
         self.on_table = True
         self.wrench = (0.0, 0.0, 0.0, 0.0)
+
+    r = property(lambda self: tuple(self.state[0:3]), lambda self, x: self._set(0, x), doc="position (m)")
+    v = property(lambda self: tuple(self.state[3:6]), lambda self, x: self._set(3, x), doc="velocity (m/s)")
+    q = property(lambda self: tuple(self.state[6:10]), lambda self, x: self._set(6, x), doc="attitude")
+    w = property(lambda self: tuple(self.state[10:13]), lambda self, x: self._set(10, x), doc="body rates (rad/s)")
+
+    def _set(self, first, values):
+        self.state[first:first + len(values)] = values
 
     def wing_wrench(self, a):
         """(f, tau1, tau2, tau3) in N and N m from the command channels a1..a4 (level 0)."""
         a1, a2, a3, a4 = a
-        return tuple(row[0] * a1 + row[1] * a2 + row[2] * a3 + row[3] * a4 for row in self.M_true)
+        (m11, m12, m13, m14), (m21, m22, m23, m24), (m31, m32, m33, m34), (m41, m42, m43, m44) = self.M_true
+        return (m11 * a1 + m12 * a2 + m13 * a3 + m14 * a4, m21 * a1 + m22 * a2 + m23 * a3 + m24 * a4,
+                m31 * a1 + m32 * a2 + m33 * a3 + m34 * a4, m41 * a1 + m42 * a2 + m43 * a3 + m44 * a4)
 
     def step(self, a, h):
         """Advance by h seconds with the command channels a held constant."""
@@ -77,23 +87,21 @@ class Plant:
                 continue
             self.on_table = False
             self._rk4(dt)
-            if self.r[2] <= 0.0:
+            if self.state[2] <= 0.0:
                 self._touch_down()
 
     def _lifts_off(self):
-        f = self.wrench[0]
-        return f * quat.tilt_cosine(self.q) > self.m * G
+        return self.wrench[0] * quat.tilt_cosine(self.state[6:10]) > self.m * G
 
     def _touch_down(self):
-        self.r = (self.r[0], self.r[1], 0.0)
-        self.v = (0.0, 0.0, 0.0)
-        self.w = (0.0, 0.0, 0.0)
+        s = self.state
+        s[2] = s[3] = s[4] = s[5] = s[10] = s[11] = s[12] = 0.0
         self.on_table = True
 
     def derivative(self, s):
         """Time derivative of the free-flying body's state s = (r, v, q, w), 13 floats."""
         f, t1, t2, t3 = self.wrench
-        m, (J1, J2, J3) = self.m, self.J
+        m, J1, J2, J3, b, z, c_yaw, o1, o2, o3 = self.constants
         _, _, _, v1, v2, v3, q0, q1, q2, q3, w1, w2, w3 = s
         # R(q), body to inertial
         R11 = 1 - 2 * (q2 * q2 + q3 * q3)
@@ -106,14 +114,12 @@ class Plant:
         R32 = 2 * (q2 * q3 + q0 * q1)
         R33 = 1 - 2 * (q1 * q1 + q2 * q2)
         # Stroke-averaged drag at the centre of pressure p_w = (0, 0, z_w), body frame.
-        z, b = self.z_w, self.b_w
         Fd1 = -b * (R11 * v1 + R21 * v2 + R31 * v3 + w2 * z)
         Fd2 = -b * (R12 * v1 + R22 * v2 + R32 * v3 - w1 * z)
-        o1, o2, o3 = self.tau_offset
         # tau_aero = p_w x F_d - c_yaw w3 b3
         T1 = t1 + o1 - z * Fd2
         T2 = t2 + o2 + z * Fd1
-        T3 = t3 + o3 - self.c_yaw * w3
+        T3 = t3 + o3 - c_yaw * w3
         return (v1, v2, v3,
                 (R11 * Fd1 + R12 * Fd2 + R13 * f) / m,
                 (R21 * Fd1 + R22 * Fd2 + R23 * f) / m,
@@ -127,7 +133,7 @@ class Plant:
                 (T3 - (J2 - J1) * w1 * w2) / J3)
 
     def _rk4(self, dt):
-        s = (*self.r, *self.v, *self.q, *self.w)
+        s = self.state
         f = self.derivative
         k1 = f(s)
         k2 = f([x + 0.5 * dt * d for x, d in zip(s, k1)])
@@ -135,7 +141,7 @@ class Plant:
         k4 = f([x + dt * d for x, d in zip(s, k3)])
         c = dt / 6.0
         s = [x + c * (a + 2.0 * (b + e) + g) for x, a, b, e, g in zip(s, k1, k2, k3, k4)]
-        self.r, self.v, self.w = tuple(s[0:3]), tuple(s[3:6]), tuple(s[10:13])
-        self.q = quat.normalize(s[6:10])
+        s[6:10] = quat.normalize(s[6:10])
+        self.state = s
 
 

@@ -37,6 +37,5 @@ class Plant(Fmi2Slave):
         self.publish()
 
     def publish(self):
-        m = self.model
-        self.values[self.state] = (*m.r, *m.v, *m.q, *m.w)
-        self.values[self.flags] = (0.0 if m.on_table else 1.0,)
+        self.values[self.state] = self.model.state
+        self.values[self.flags] = (0.0 if self.model.on_table else 1.0,)

@@ -160,4 +160,6 @@ class SampleClock:
         T = self.period
         first = ceil(t / T - 1e-6)
         end = ceil((t + h) / T - 1e-6)
+        if end == first + 1:                # the common case: one sample per host step
+            return (first * T,)
         return [k * T for k in range(first, end)]

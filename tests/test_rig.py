@@ -101,3 +101,16 @@ def test_an_fmu_error_keeps_the_files_and_exits_non_zero(build_dir, tmp_path, ca
     assert "controller" in summary["reason"] and "non-finite measurement" in summary["reason"]
     assert len(d["time"]) >= 2 and d["time"][-1] == pytest.approx(summary["end_time"])
     assert "error" in capsys.readouterr().err
+
+
+def test_master_flies_the_documented_coupling_scheme_to_the_last_bit(build_dir, tmp_path):
+    """tools.inprocess writes the scheme out over the bare components; the FMUs must agree exactly."""
+    from tools.inprocess import fly_in_process
+    from tools.scenarios import SCENARIOS
+
+    _, d = load(run("robobee-hover", out=tmp_path, build_dir=build_dir, stop_time=3.0)[1])
+    names = ["r1", "r2", "r3", "v1", "v2", "v3", "q0", "q1", "q2", "q3", "w1", "w2", "w3"]
+    through_fmus = np.column_stack([d[f"plant.{n}"] for n in names])
+    direct = fly_in_process(SCENARIOS["robobee-hover"].parameters(), 3.0)
+    assert d["plant.r3"].max() > 0.02                      # the comparison covers flight
+    assert np.array_equal(through_fmus, direct)

@@ -1,0 +1,65 @@
+"""How fast the rig flies the 20-s robobee-hover, and what the FMI boundary costs.
+
+    python benchmarks/rig_speed.py [--repeat N]
+
+Prints, best of N runs each (this machine's timings vary by tens of percent run to run):
+- the full four-FMU rig under the fmpy master (tools.master), recording every base tick;
+- the same flight with the same components called in-process, no FMI, same coupling
+  scheme, and the largest difference between the two flights (0 means the FMI boundary
+  changes nothing but the speed);
+- the ratio of the two wall times: the cost of the FMI boundary.
+"""
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tools.inprocess import BASE, fly_in_process
+from tools.master import Master
+from tools.run import build_all
+from tools.scenarios import SCENARIOS
+from tools.ssp import open_system
+
+SCENARIO = "robobee-hover"
+
+
+def fly_through_fmus(archive, stop_time):
+    with tempfile.TemporaryDirectory() as workdir:
+        system = open_system(archive, workdir)
+        result = Master(system, workdir, stop_signals=("controller.safety_cutoff",)).run(stop_time)
+    col = {name: i for i, name in enumerate(result.columns)}
+    names = [f"plant.{v}" for v in ("r1", "r2", "r3", "v1", "v2", "v3", "q0", "q1", "q2", "q3", "w1", "w2", "w3")]
+    return result.data[:, [col[n] for n in names]], result.wall_time
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    scenario = SCENARIOS[SCENARIO]
+    stop = scenario.stop_time
+    with tempfile.TemporaryDirectory() as tmp:
+        build_all(tmp)
+        archive = Path(tmp) / "ssp" / f"{SCENARIO}.ssp"
+        fmi_times, direct_times = [], []
+        for _ in range(args.repeat):
+            fmi_states, wall = fly_through_fmus(archive, stop)
+            fmi_times.append(wall)
+            started = time.perf_counter()
+            direct_states = fly_in_process(scenario.parameters(), stop)
+            direct_times.append(time.perf_counter() - started)
+    fmi, direct = min(fmi_times), min(direct_times)
+    print(f"{SCENARIO}, {stop:g} s of flight, {round(stop / BASE)} base ticks, best of {args.repeat}:")
+    print(f"  four-FMU rig (fmpy master):   wall {fmi:6.2f} s   real-time factor {stop / fmi:5.1f}"
+          f"   {1e6 * fmi / (stop / BASE):5.1f} us/tick")
+    print(f"  components in-process, no FMI: wall {direct:6.2f} s   real-time factor {stop / direct:5.1f}"
+          f"   {1e6 * direct / (stop / BASE):5.1f} us/tick")
+    print(f"  FMI boundary cost: {fmi / direct:.2f} x the in-process time")
+    print(f"  largest difference in a plant state between the two flights: "
+          f"{np.max(np.abs(fmi_states - direct_states)):.3g}")
+
+
+if __name__ == "__main__":
+    main()
