@@ -53,7 +53,12 @@ class DerivativeFilter:
 
 
 class MotionCapture:
-    """Call `frame(r, q)` once per frame period with the true pose; read `r, q, v, w, dropout`."""
+    """Call `frame(r, q)` once per frame period with the true pose; read `r, q, v, w, dropout`.
+
+    Before its first frame it reports the origin, the identity attitude and rest: constants, so
+    that its outputs are valid from the end of initialisation whatever a host has passed to its
+    inputs by then (hosts differ there; docs/hosts.md).
+    """
 
     def __init__(self, params):
         p = check(PARAMETERS, params)
@@ -66,10 +71,6 @@ class MotionCapture:
         self.r, self.q = (0.0, 0.0, 0.0), quat.IDENTITY
         self.v, self.w = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
         self.dropout = False
-
-    def start(self, r, q):
-        """Outputs before the first frame: the pose as it is, at rest."""
-        self.r, self.q = tuple(r), tuple(q)
 
     def frame(self, r_true, q_true):
         """Take one frame of the true pose and update the outputs."""

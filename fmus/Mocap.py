@@ -28,8 +28,6 @@ class Mocap(Fmi2Slave):
     def start(self, parameters):
         self.model = mocap.MotionCapture(parameters)
         self.clock = SampleClock(parameters["period"])
-        pose = self.values[self.pose]
-        self.model.start(pose[:3], pose[3:])
         self.publish()
 
     def step(self, t, h):

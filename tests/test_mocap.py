@@ -15,7 +15,6 @@ def make(**changes):
     p = robobee()["mocap"]
     p.update(changes)
     m = MotionCapture(p)
-    m.start((0, 0, 0), quat.IDENTITY)
     return m
 
 

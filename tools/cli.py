@@ -3,6 +3,8 @@ import argparse
 import json
 import sys
 
+from .compare import compare
+from .environment import environment_lines
 from .master import MasterError
 from .run import EXIT_CODES, RunError, build_all, parse_overrides, run
 from .scenarios import SCENARIOS
@@ -24,6 +26,14 @@ def main(argv=None):
     go.add_argument("--build", default="build", help="where the FMUs and archives are built (default build/)")
     go.add_argument("--base-step", type=float, help="master base step in s (default: gcd of the step sizes)")
     go.add_argument("--record-every", type=int, default=1, help="record every N-th base tick (default 1)")
+    go.add_argument("--host", default="fmpy", choices=("fmpy", "ecos", "libcosim"),
+                    help="the co-simulation engine (default fmpy: our master)")
+    cmp = commands.add_parser("compare", help="largest difference per variable between two result folders")
+    cmp.add_argument("folders", nargs=2, metavar="DIR")
+    cmp.add_argument("--tolerance", type=float, default=1e-9,
+                     help="largest difference allowed, relative to the variable's range in the first (default 1e-9)")
+    cmp.add_argument("--show", type=int, default=10, help="how many variables to list (default 10)")
+    commands.add_parser("env", help="environment lines that let a non-Python host (the ecos CLI) load the FMUs")
     args = parser.parse_args(argv)
     try:
         if args.command == "build":
@@ -34,17 +44,32 @@ def main(argv=None):
             width = max(map(len, SCENARIOS))
             for s in SCENARIOS.values():
                 print(f"{s.name:<{width}}  {s.summary}")
+        elif args.command == "compare":
+            report, rows = compare(*args.folders)
+            worst = report[0] if report else ("-", 0.0, 0.0)
+            print(f"{len(report)} variables over {rows} common instants; largest differences "
+                  f"(absolute, relative to the range in {args.folders[0]}):")
+            for name, absolute, relative in report[:args.show]:
+                print(f"  {name:<28} {absolute:12.4g} {relative:12.4g}")
+            if worst[2] > args.tolerance:
+                print(f"fwmav: {worst[0]} differs by {worst[2]:.3g} of its range, above {args.tolerance:g}",
+                      file=sys.stderr)
+                return 1
+        elif args.command == "env":
+            for line in environment_lines():
+                print(line)
         elif args.command == "run":
             summary, out = run(args.target, out=args.out, stop_time=args.stop_time,
                                overrides=parse_overrides(args.set), build_dir=args.build,
-                               base_step=args.base_step, record_every=args.record_every, progress=True)
+                               base_step=args.base_step, record_every=args.record_every, progress=True,
+                               host=args.host)
             print(json.dumps(summary, indent=2))
             print(f"results in {out}/ (result.csv, summary.json, figure.png)")
             if summary["status"] != "completed":
                 print(f"fwmav: {summary['status']}: {summary['reason']}", file=sys.stderr)
             return EXIT_CODES[summary["status"]]
         return 0
-    except (RunError, MasterError, SspError) as error:
+    except (RunError, MasterError, SspError, FileNotFoundError, ValueError) as error:
         if args.debug:
             raise
         print(f"fwmav: error: {error}", file=sys.stderr)

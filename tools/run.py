@@ -13,7 +13,7 @@ from components.quaternion import to_euler_zyx
 from .build import ROOT, build_fmus
 from .master import STATUS_ERROR, STATUS_SAFETY_CUTOFF, Master, MasterError, Result
 from .scenarios import SCENARIOS
-from .ssp import SspError, open_system, pack_archive
+from .ssp import SspError, open_system, pack_archive, repack
 
 STOP_SIGNALS = ("controller.safety_cutoff",)
 EXIT_CODES = {"completed": 0, STATUS_ERROR: 1, STATUS_SAFETY_CUTOFF: 3}
@@ -71,25 +71,29 @@ def parse_overrides(assignments):
 
 
 def run(target, out=None, stop_time=None, overrides=None, build_dir="build", base_step=None,
-        record_every=1, progress=False):
-    """Run a scenario or an .ssp; write the result folder; return (summary dict, out folder)."""
+        record_every=1, progress=False, host="fmpy"):
+    """Run a scenario or an .ssp in a host; write the result folder; return (summary dict, out folder)."""
     archive, scenario = resolve(target, build_dir)
     name = scenario.name if scenario else archive.stem
     out = Path(out) if out else Path("results") / name
     out.mkdir(parents=True, exist_ok=True)
     for stale in ("result.csv", "summary.json", "figure.png"):
         (out / stale).unlink(missing_ok=True)
-    summary = {"scenario": name, "robot": scenario.robot if scenario else "unknown", "status": STATUS_ERROR,
-               "end_time": 0.0, "reason": ""}
+    summary = {"scenario": name, "robot": scenario.robot if scenario else "unknown", "host": host,
+               "status": STATUS_ERROR, "end_time": 0.0, "reason": ""}
     with tempfile.TemporaryDirectory(prefix="fwmav_") as workdir:
         try:
             system = open_system(archive, workdir)
             stop = stop_time if stop_time is not None else system.stop_time
             if stop is None or not stop > 0:
                 raise RunError(f"{archive}: no positive stop time (give --stop-time)")
-            master = Master(system, workdir, overrides=overrides, base_step=base_step,
-                            record_every=record_every, stop_signals=STOP_SIGNALS)
-            result = master.run(stop, progress=_progress_bar if progress else None)
+            bar = _progress_bar if progress else None
+            if host == "fmpy":
+                master = Master(system, workdir, overrides=overrides, base_step=base_step,
+                                record_every=record_every, stop_signals=STOP_SIGNALS)
+                result = master.run(stop, progress=bar)
+            else:
+                result = _run_elsewhere(host, archive, system, workdir, stop, overrides, base_step, record_every, bar)
         except (SspError, MasterError, RunError) as error:
             summary["reason"] = str(error)
             _write_json(out / "summary.json", summary)
@@ -104,6 +108,19 @@ def run(target, out=None, stop_time=None, overrides=None, build_dir="build", bas
     from .figure import plot
     plot(result, summary, out / "figure.png")
     return summary, out
+
+
+def _run_elsewhere(host, archive, system, workdir, stop, overrides, base_step, record_every, bar):
+    """ecos or libcosim: they read the archive themselves, so overrides go into a copy of it."""
+    from . import hosts
+    if host not in hosts.HOSTS:
+        raise RunError(f"unknown host {host!r} (hosts: {', '.join(hosts.HOSTS)})")
+    if base_step is not None or record_every != 1:
+        raise RunError(f"--base-step and --record-every are options of the fmpy master, not of {host}")
+    if overrides:
+        archive = repack(archive, Path(workdir) / "with-overrides.ssp", overrides)
+    run_host = hosts.run_ecos if host == "ecos" else hosts.run_libcosim
+    return run_host(archive, system, stop, STOP_SIGNALS, bar)
 
 
 def summarize(result: Result):

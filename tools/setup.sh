@@ -20,6 +20,13 @@ fi
 .venv/bin/python -m pip install -q --upgrade pip
 if [ "${1:-}" = "test" ]; then
     .venv/bin/python -m pip install -q -e '.[test]'
+    # ecos (the other FMI hosts come with the tests): its library needs Debian's libtbb12, and the
+    # wheel's command-line binaries lack their execute bit.
+    if ! ldconfig -p | grep -q 'libtbb\.so\.12'; then
+        apt-get update -q && apt-get install -y -q libtbb12
+    fi
+    ecos_bin=$(.venv/bin/python -c 'import importlib.util, pathlib; print(pathlib.Path(importlib.util.find_spec("ecospy").origin).parent / "binaries")')
+    chmod +x "$ecos_bin/ecos" "$ecos_bin/proxyfmu"
 else
     .venv/bin/python -m pip install -q -e .
 fi

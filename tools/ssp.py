@@ -269,3 +269,39 @@ def temporary_folder():
 
 def remove_folder(folder):
     shutil.rmtree(folder, ignore_errors=True)
+
+
+def repack(archive, target, overrides=None, step_sizes=None):
+    """A copy of an .ssp with parameter values changed in its bound sets and step-size hints
+    changed: overrides {"component.parameter": value}, step_sizes {component: s}."""
+    overrides, step_sizes = dict(overrides or {}), dict(step_sizes or {})
+    with zipfile.ZipFile(archive) as z:
+        members = {name: z.read(name) for name in z.namelist()}
+    root = ET.fromstring(members["SystemStructure.ssd"])
+    bound = {}
+    for component in root.iter(_q("ssd", "Component")):
+        name = component.get("name")
+        bound[name] = [b.get("source") for b in component.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS)]
+        if name in step_sizes:
+            component.find("ssd:Annotations/ssc:Annotation/osp:StepSizeHint", NS).set("value", repr(step_sizes.pop(name)))
+    if step_sizes:
+        raise SspError(f"{archive}: no component {next(iter(step_sizes))!r}")
+    members["SystemStructure.ssd"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    for key, value in overrides.items():
+        component, _, parameter = key.partition(".")
+        if component not in bound:
+            raise SspError(f"--set {key}: no component {component!r} (components: {', '.join(bound)})")
+        for source in bound[component]:
+            ssv = ET.fromstring(members[source])
+            node = ssv.find(f"ssv:Parameters/ssv:Parameter[@name='{parameter}']", NS)
+            if node is not None:
+                typed = node[0]
+                typed.set("value", str(int(value)) if typed.tag.endswith("Integer") else repr(float(value)))
+                members[source] = ET.tostring(ssv, encoding="UTF-8", xml_declaration=True)
+                break
+        else:
+            raise SspError(f"--set {key}: component {component} has no parameter {parameter!r} in its parameter set")
+    with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, data in members.items():
+            z.writestr(name, data)
+    return Path(target)

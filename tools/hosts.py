@@ -1,0 +1,145 @@
+"""The same .ssp in other FMI hosts: ecos (ecospy) and libcosim (libcosimpy).
+
+Each host imports the archive itself: structure, connections, step-size hints and the one bound
+parameter set; we only step it one base step at a time and read every Real output after each
+step, so that the result has the columns and rows of tools.master's. Overrides (`--set`) are
+written into the archive's parameter set first (tools.ssp.repack), so every host gets them the
+same way. What the hosts do differently is in docs/hosts.md.
+"""
+import time
+from ctypes import byref, c_double
+
+import numpy as np
+from fmpy import read_model_description
+
+from .master import NANOSECONDS, STATUS_COMPLETED, STATUS_ERROR, STATUS_SAFETY_CUTOFF, MasterError, Result
+
+HOSTS = ("fmpy", "ecos", "libcosim")
+
+
+def output_columns(system):
+    """[(component, variable)] of every Real output, in the master's column order."""
+    columns = []
+    for component in system.components:
+        for v in read_model_description(str(component.fmu)).modelVariables:
+            if v.causality == "output" and v.type == "Real":
+                columns.append((component.name, v.name))
+    return columns
+
+
+def base_step_of(system):
+    steps = [round(c.step_size * NANOSECONDS) for c in system.components]
+    return np.gcd.reduce(steps) / NANOSECONDS
+
+
+class _Run:
+    """Steps a host one base step at a time, records, and stops like the master does."""
+
+    def __init__(self, system, stop_time, stop_signals):
+        self.columns = output_columns(system)
+        self.base = base_step_of(system)
+        self.n_ticks = int(round(stop_time / self.base))
+        self.stops = [self.columns.index(tuple(s.split(".", 1))) for s in stop_signals]
+
+    def loop(self, step, read, progress=None, initial_row=True):
+        """step() -> None or an error text; read() -> the row of outputs. Without initial_row
+        the rows begin after the first step (the host shows no values before it)."""
+        rows = [read()] if initial_row else []
+        status, reason, tick = STATUS_COMPLETED, "reached the stop time", 0
+        started = time.perf_counter()
+        while tick < self.n_ticks:
+            error = step()
+            if error:
+                status, reason = STATUS_ERROR, f"step at t = {tick * self.base:.4f} s failed: {error}"
+                break
+            tick += 1
+            rows.append(read())
+            if any(rows[-1][i] != 0.0 for i in self.stops):
+                status = STATUS_SAFETY_CUTOFF
+                reason = ", ".join(".".join(self.columns[i]) for i in self.stops) + f" at t = {tick * self.base:.4f} s"
+                break
+            if progress and tick % max(1, self.n_ticks // 100) == 0:
+                progress(tick / self.n_ticks)
+        wall = time.perf_counter() - started
+        first = 0 if initial_row else 1
+        data = np.column_stack((np.arange(first, first + len(rows)) * self.base, np.array(rows)))
+        return Result(status, tick * self.base, reason, ["time"] + [".".join(c) for c in self.columns], data, wall)
+
+
+def run_ecos(archive, system, stop_time, stop_signals=(), progress=None):
+    """ecos imports the .ssp and applies the parameter set named at init."""
+    try:
+        from ecospy import EcosSimulation
+    except OSError as error:             # the wheel needs Debian's libtbb12
+        raise MasterError(f"ecos cannot load: {error} (Debian: apt-get install libtbb12)") from None
+    run = _Run(system, stop_time, stop_signals)
+    try:
+        sim = EcosSimulation(step_size=run.base, ssp_path=str(archive))
+    except Exception as error:
+        raise MasterError(f"ecos: {archive}: {error}") from None
+    names = [f"{c}::{v}".encode() for c, v in run.columns]
+    value, get_real, handle = c_double(), sim._get_real, sim.sim     # ecospy's own ctypes getter, once
+    reference = byref(value)
+
+    def read():
+        row = []
+        for name in names:
+            get_real(handle, name, reference)
+            row.append(value.value)
+        return row
+
+    try:
+        if not sim.init(parameter_set=system.parameter_set):
+            raise MasterError(f"ecos: initialisation of {archive} failed")
+
+        def step():
+            before = sim.get_time()
+            try:
+                sim.step(1)
+            except Exception as error:
+                return str(error)
+            return None if sim.get_time() > before else "ecos did not advance (an FMU failed its step)"
+
+        return run.loop(step, read, progress)
+    finally:
+        try:
+            sim.terminate()
+        except Exception:
+            pass
+        sim.free()
+
+
+def run_libcosim(archive, system, stop_time, stop_signals=(), progress=None):
+    """libcosim imports the .ssp and applies its component-level bindings."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.ERROR)
+    run = _Run(system, stop_time, stop_signals)
+    try:
+        execution = CosimExecution.from_ssp_file(str(archive), step_size=round(run.base * NANOSECONDS))
+    except AssertionError:
+        raise MasterError(f"libcosim: cannot create an execution from {archive}") from None
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    index = {info.name.decode(): info.index for info in execution.slave_infos()}
+    references = {}
+    for component, variable in run.columns:
+        if component not in references:
+            references[component] = {v.name.decode(): v.reference for v in execution.slave_variables(index[component])}
+    groups = []                           # per component: (slave index, value references), in column order
+    for component in dict.fromkeys(c for c, _ in run.columns):
+        groups.append((index[component], [references[component][v] for c, v in run.columns if c == component]))
+
+    def read():
+        row = []
+        for slave, vrs in groups:
+            row.extend(observer.last_real_values(slave, vrs))
+        return row
+
+    def step():
+        return None if execution.step(1) else "libcosim reported a failed step"
+
+    # libcosim initialises on its first step; its observers hold no values before that
+    return run.loop(step, read, progress, initial_row=False)
