@@ -50,6 +50,7 @@ class Fmi2Slave(PythonFmuSlave):
         super().__init__(**kwargs)
         self.values = []
         self.declared = ()
+        self.output_slices = []
 
     # -- declaring variables -------------------------------------------------------------
     def _add(self, variable, value):
@@ -87,7 +88,8 @@ class Fmi2Slave(PythonFmuSlave):
         for name, unit, description in specs:
             self._add(RealWithUnit(name, unit, causality=Fmi2Causality.output, description=description,
                                    variability=variability), 0.0)
-        return slice(first, len(self.values))
+        self.output_slices.append(slice(first, len(self.values)))
+        return self.output_slices[-1]
 
     # -- FMI ------------------------------------------------------------------------------
     def get_real(self, vrs):
@@ -109,16 +111,22 @@ class Fmi2Slave(PythonFmuSlave):
             self.start(parameters)
         except Exception as error:
             self.refusal = f"{self.instance_name}: refused initialisation: {_describe(error)}"
-            self.log(self.refusal, Fmi2Status.error)
+            self.fail(self.refusal)
+
+    def fail(self, message):
+        """Log why at fmi2Error and make every output NaN."""
+        self.log(message, Fmi2Status.error)
+        for outputs in self.output_slices:
+            self.values[outputs] = [float("nan")] * (outputs.stop - outputs.start)
 
     def do_step(self, current_time, step_size):
         if self.refusal:
-            self.log(self.refusal, Fmi2Status.error)
+            self.fail(self.refusal)
             return False
         try:
             self.step(current_time, step_size)
         except Exception as error:
-            self.log(f"{self.instance_name} at t = {current_time:.6f} s: {_describe(error)}", Fmi2Status.error)
+            self.fail(f"{self.instance_name} at t = {current_time:.6f} s: {_describe(error)}")
             return False
         return True
 

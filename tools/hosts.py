@@ -7,6 +7,7 @@ written into the archive's parameter set first (tools.ssp.repack), so every host
 same way. What the hosts do differently is in docs/hosts.md.
 """
 import time
+from math import isfinite
 from ctypes import byref, c_double
 
 import numpy as np
@@ -41,19 +42,33 @@ class _Run:
         self.n_ticks = int(round(stop_time / self.base))
         self.stops = [self.columns.index(tuple(s.split(".", 1))) for s in stop_signals]
 
-    def loop(self, step, read, progress=None, initial_row=True):
+    def loop(self, host, step, read, progress=None, initial_row=True):
         """step() -> None or an error text; read() -> the row of outputs. Without initial_row
-        the rows begin after the first step (the host shows no values before it)."""
+        the rows begin after the first step (the host shows no values before it).
+
+        A failed FMU makes its outputs NaN (fmus/fwmav_slave.py): a non-finite value ends the
+        run with an error naming it, also in a host that ignores doStep's status (ecos)."""
         rows = [read()] if initial_row else []
+        if rows and self.non_finite(rows[0]):
+            raise MasterError(f"{host}: {self.non_finite(rows[0])} after initialisation: "
+                              f"that component refused its parameters")
         status, reason, tick = STATUS_COMPLETED, "reached the stop time", 0
         started = time.perf_counter()
         while tick < self.n_ticks:
             error = step()
+            t = tick * self.base
+            if error and not rows:
+                raise MasterError(f"{host}: initialisation or the first step failed: {error}")
             if error:
-                status, reason = STATUS_ERROR, f"step at t = {tick * self.base:.4f} s failed: {error}"
+                status, reason = STATUS_ERROR, f"{host}: step at t = {t:.4f} s failed: {error}"
                 break
             tick += 1
             rows.append(read())
+            bad = self.non_finite(rows[-1])
+            if bad:
+                status, reason = STATUS_ERROR, (f"{host}: {bad} after the step at t = {t:.4f} s: the flight "
+                                                f"cannot go on (NaN: that FMU failed; --host fmpy shows its message)")
+                break
             if any(rows[-1][i] != 0.0 for i in self.stops):
                 status = STATUS_SAFETY_CUTOFF
                 reason = ", ".join(".".join(self.columns[i]) for i in self.stops) + f" at t = {tick * self.base:.4f} s"
@@ -64,6 +79,15 @@ class _Run:
         first = 0 if initial_row else 1
         data = np.column_stack((np.arange(first, first + len(rows)) * self.base, np.array(rows)))
         return Result(status, tick * self.base, reason, ["time"] + [".".join(c) for c in self.columns], data, wall)
+
+    def non_finite(self, row):
+        """'component.variable is not finite' for the first such value in a row, else None."""
+        if isfinite(sum(row)):
+            return None
+        for i, x in enumerate(row):
+            if not isfinite(x):
+                return f"{'.'.join(self.columns[i])} = {x}"
+        return None
 
 
 def run_ecos(archive, system, stop_time, stop_signals=(), progress=None):
@@ -100,7 +124,7 @@ def run_ecos(archive, system, stop_time, stop_signals=(), progress=None):
                 return str(error)
             return None if sim.get_time() > before else "ecos did not advance (an FMU failed its step)"
 
-        return run.loop(step, read, progress)
+        return run.loop("ecos", step, read, progress)
     finally:
         try:
             sim.terminate()
@@ -139,7 +163,17 @@ def run_libcosim(archive, system, stop_time, stop_signals=(), progress=None):
         return row
 
     def step():
-        return None if execution.step(1) else "libcosim reported a failed step"
+        return None if execution.step(1) else "an FMU failed (its message is logged above)"
 
     # libcosim initialises on its first step; its observers hold no values before that
-    return run.loop(step, read, progress, initial_row=False)
+    return run.loop("libcosim", step, read, progress, initial_row=False)
+
+
+def ecos_command():
+    """The `ecos` command-line program that the ecospy wheel ships (tools/setup.sh makes it executable)."""
+    import importlib.util
+    from pathlib import Path
+    spec = importlib.util.find_spec("ecospy")
+    if spec is None:
+        raise MasterError("ecospy is not installed (pip install -e '.[hosts]')")
+    return [str(Path(spec.origin).parent / "binaries" / "ecos")]

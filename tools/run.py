@@ -13,7 +13,7 @@ from components.quaternion import to_euler_zyx
 from .build import ROOT, build_fmus
 from .master import STATUS_ERROR, STATUS_SAFETY_CUTOFF, Master, MasterError, Result
 from .scenarios import SCENARIOS
-from .ssp import SspError, open_system, pack_archive, repack
+from .ssp import COMPONENTS, SspError, open_system, pack_archive, repack
 
 STOP_SIGNALS = ("controller.safety_cutoff",)
 EXIT_CODES = {"completed": 0, STATUS_ERROR: 1, STATUS_SAFETY_CUTOFF: 3}
@@ -117,10 +117,25 @@ def _run_elsewhere(host, archive, system, workdir, stop, overrides, base_step, r
         raise RunError(f"unknown host {host!r} (hosts: {', '.join(hosts.HOSTS)})")
     if base_step is not None or record_every != 1:
         raise RunError(f"--base-step and --record-every are options of the fmpy master, not of {host}")
+    _check_parameters(archive, system, overrides)
     if overrides:
         archive = repack(archive, Path(workdir) / "with-overrides.ssp", overrides)
     run_host = hosts.run_ecos if host == "ecos" else hosts.run_libcosim
     return run_host(archive, system, stop, STOP_SIGNALS, bar)
+
+
+def _check_parameters(archive, system, overrides):
+    """Refuse a bad parameter before another host sees it: they do not pass on our FMUs' refusal."""
+    for component in system.components:
+        declared = {p.name: p for p in COMPONENTS.get(component.name, (None, ()))[1]}
+        values = {name: value for name, (_, value) in component.parameters.items()}
+        values.update({k.split(".", 1)[1]: v for k, v in (overrides or {}).items() if k.split(".", 1)[0] == component.name})
+        for name, value in values.items():
+            if name in declared:
+                try:
+                    declared[name].check(value)
+                except ValueError as error:
+                    raise RunError(f"{archive}: {component.name}: {error}") from None
 
 
 def summarize(result: Result):
