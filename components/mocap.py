@@ -76,6 +76,8 @@ class MotionCapture:
         """Take one frame of the true pose and update the outputs."""
         if not isfinite(sum(r_true) + sum(q_true)):
             raise ValueError(f"non-finite true pose r={tuple(r_true)} q={tuple(q_true)}")
+        if abs(sum(x * x for x in q_true) - 1.0) > 1e-6:
+            raise ValueError(f"true attitude q={tuple(q_true)} is not a unit quaternion")
         n = self.rng.standard_normal(6).tolist()
         missed = self.rng.random() < self.dropout_probability
         if missed:

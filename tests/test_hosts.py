@@ -1,6 +1,8 @@
-"""The same archives in other FMI hosts: ecos (ecospy and its command line) and libcosim.
+"""The same archives in other FMI hosts: ecos (ecospy and its command line), libcosim, the rig
+as one fmu-manipulation-toolbox container in fmpy.simulate_fmu, and fmpy's own SSP simulator.
 
-ecos steps the rig with our coupling scheme, so its flights must equal our master's. libcosim
+ecos and the container step the rig with our coupling scheme, so their flights must equal our
+master's. libcosim
 publishes a multirate component's outputs only when its step ends (docs/hosts.md): its flights
 must equal that scheme written out over the components, and, given a mocap step that equals the
 base step, ours. The tolerance is the issue's: 1e-9 of each plant state's range.
@@ -9,18 +11,27 @@ import csv
 import json
 import os
 import subprocess
+import tempfile
+
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+from fmpy.ssp.simulation import simulate_ssp
+from fmpy.ssp.ssd import Parameter, ParameterSet
 
 from tools.cli import main
 from tools.compare import compare, load_result
 from tools.environment import environment_lines
 from tools.hosts import ecos_command
 from tools.inprocess import fly_in_process
+from tools.master import FmuLog
 from tools.run import run
 from tools.scenarios import SCENARIOS
-from tools.ssp import repack
+from tools.ssp import open_system, repack
 
 PLANT_STATES = [f"plant.{n}" for n in ("r1", "r2", "r3", "v1", "v2", "v3", "q0", "q1", "q2", "q3", "w1", "w2", "w3")]
 TOLERANCE = 1e-9
@@ -46,10 +57,11 @@ def ours(build_dir, tmp_path_factory):
             for name, stop in FLIGHT_S.items()}
 
 
+@pytest.mark.parametrize("host", ["ecos", "container"])
 @pytest.mark.parametrize("scenario", FLIGHT_S)
-def test_ecos_flies_each_scenario_as_our_master_does(scenario, ours, build_dir, tmp_path):
-    summary, out = run(scenario, out=tmp_path, build_dir=build_dir, stop_time=FLIGHT_S[scenario], host="ecos")
-    assert summary["status"] == "completed" and summary["host"] == "ecos"
+def test_each_scenario_flies_in_ecos_and_in_the_container_as_in_our_master(scenario, host, ours, build_dir, tmp_path):
+    summary, out = run(scenario, out=tmp_path, build_dir=build_dir, stop_time=FLIGHT_S[scenario], host=host)
+    assert summary["status"] == "completed" and summary["host"] == host
     assert (out / "figure.png").stat().st_size > 0
     _, data = states(out)
     assert data[:, 0][-1] == FLIGHT_S[scenario] and states(out)[0][:, 2].max() > 0.005     # it flew
@@ -95,7 +107,7 @@ def test_libcosim_differs_from_our_master_by_the_mocap_publication_delay_only(ou
     assert largest_state_difference(folders["fmpy"], folders["ecos"]) <= TOLERANCE
 
 
-@pytest.mark.parametrize("host", ["fmpy", "ecos", "libcosim"])
+@pytest.mark.parametrize("host", ["fmpy", "ecos", "libcosim", "container"])
 def test_a_changed_parameter_reaches_each_host(host, ours, build_dir, tmp_path):
     """A lower hover point changes the climb; the same override gives the same flight in every host."""
     stop = FLIGHT_S["robobee-hover"]
@@ -117,7 +129,7 @@ def largest_rd3(folder):
 
 
 def test_a_refused_parameter_stops_the_run_before_another_host_starts(build_dir, tmp_path, capsys):
-    for host in ("ecos", "libcosim"):
+    for host in ("ecos", "libcosim", "container"):
         code = main(["run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path / host),
                      "--host", host, "--set", "plant.m=-1", "--stop-time", "0.5"])
         err = capsys.readouterr().err.strip()
@@ -126,7 +138,7 @@ def test_a_refused_parameter_stops_the_run_before_another_host_starts(build_dir,
         assert json.loads((tmp_path / host / "summary.json").read_text())["status"] == "error"
 
 
-@pytest.mark.parametrize("host", ["ecos", "libcosim"])
+@pytest.mark.parametrize("host", ["ecos", "libcosim", "container"])
 def test_a_failure_mid_flight_stops_each_host_and_keeps_the_rows(host, build_dir, tmp_path):
     """ecos ignores a failed doStep: the failed FMU's NaN outputs stop the run all the same."""
     summary, out = run("robobee-hover", out=tmp_path, build_dir=build_dir, stop_time=0.5, host=host,
@@ -138,27 +150,13 @@ def test_a_failure_mid_flight_stops_each_host_and_keeps_the_rows(host, build_dir
 
 
 def test_an_fmu_that_fails_publishes_nan_so_no_host_flies_on_stale_values(build_dir):
-    from fmpy import extract, read_model_description
-    from fmpy.fmi1 import FMICallException
-    from fmpy.fmi2 import FMU2Slave
-    fmu = build_dir / "fmus" / "Controller.fmu"
-    description = read_model_description(str(fmu))
-    vr = {v.name: v.valueReference for v in description.modelVariables}
-    slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(fmu)),
-                      modelIdentifier=description.coSimulation.modelIdentifier, instanceName="controller")
-    slave.instantiate()
-    try:
-        slave.setupExperiment(startTime=0.0)
-        slave.enterInitializationMode()
-        slave.exitInitializationMode()
+    with initialised(build_dir, "Controller") as (slave, vr, log):
         assert slave.getReal([vr["f"]]) == [0.0]
         slave.setReal([vr["r1"]], [float("inf")])
         with pytest.raises(FMICallException, match="discard"):
             slave.doStep(0.0, 0.0005)
+        assert "non-finite" in log.last("controller")
         assert all(np.isnan(slave.getReal([vr[n] for n in ("f", "tau1", "tau2", "tau3", "rd3")])))
-    finally:
-        slave.terminate()
-        slave.freeInstance()
 
 
 def test_the_ecos_command_line_flies_the_archive_with_the_fwmav_env_lines(ours, build_dir, tmp_path):
@@ -187,3 +185,53 @@ def test_the_ecos_command_line_flies_the_archive_with_the_fwmav_env_lines(ours, 
     for name in PLANT_STATES:
         difference = np.abs(values[:, header.index(name)] - data[ticks, columns.index(name)]).max()
         assert difference <= 5e-7 + 1e-12, name                                    # ecos writes 6 decimals
+
+
+def test_the_container_keeps_the_safety_cutoff_of_beeplus_altitude(build_dir, tmp_path):
+    summary, out = run("beeplus-altitude", out=tmp_path / "container", build_dir=build_dir, host="container")
+    reference, ours = run("beeplus-altitude", out=tmp_path / "fmpy", build_dir=build_dir)
+    assert summary["status"] == reference["status"] == "safety_cutoff"
+    assert summary["end_time"] == reference["end_time"]
+    assert largest_state_difference(ours, out) <= TOLERANCE
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_fmpy_ssp_cannot_start_the_rig_because_its_connections_start_at_zero(scenario, build_dir):
+    """fmpy.ssp.simulate_ssp passes 0.0 along every connection in its first step, so the mocap
+    is handed the quaternion (0, 0, 0, 0), which is not an attitude, and refuses it."""
+    archive = build_dir / "ssp" / f"{scenario}.ssp"
+    parameters = ParameterSet()                # it ignores the .ssd's bindings: names are component.variable
+    with tempfile.TemporaryDirectory() as folder:
+        for component in open_system(archive, folder).components:
+            for name, (kind, value) in component.parameters.items():
+                parameters.parameters.append(Parameter(name=f"{component.name}.{name}", type=kind, value=value))
+    with pytest.raises(FMICallException, match="fmi2DoStep"):
+        simulate_ssp(str(archive), stop_time=0.01, step_size=0.0005, parameter_set=parameters)
+
+
+def test_a_mocap_fed_zeros_refuses_them_by_name(build_dir):
+    """What simulate_ssp's first step does to the mocap, through its FMI interface."""
+    with initialised(build_dir, "Mocap") as (slave, vr, log):
+        slave.setReal([vr[n] for n in ("r1", "r2", "r3", "q0", "q1", "q2", "q3")], [0.0] * 7)
+        with pytest.raises(FMICallException, match="discard"):
+            slave.doStep(0.0, 0.002)
+        assert "q=(0.0, 0.0, 0.0, 0.0) is not a unit quaternion" in log.last("mocap")
+
+
+@contextmanager
+def initialised(build_dir, model):
+    """One of our FMUs through fmpy's FMI interface, initialised with its defaults."""
+    fmu = build_dir / "fmus" / f"{model}.fmu"
+    description = read_model_description(str(fmu))
+    log = FmuLog()
+    slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(fmu)),
+                      modelIdentifier=description.coSimulation.modelIdentifier, instanceName=model.lower())
+    slave.instantiate(callbacks=log.callbacks, loggingOn=True)
+    try:
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        yield slave, {v.name: v.valueReference for v in description.modelVariables}, log
+    finally:
+        slave.terminate()
+        slave.freeInstance()

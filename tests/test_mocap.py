@@ -97,3 +97,9 @@ def test_velocity_estimate_of_a_constant_velocity():
     for k in range(500):
         m.frame((0.1 * k * T, 0, -0.2 * k * T), quat.IDENTITY)
     assert m.v == pytest.approx((0.1, 0.0, -0.2), rel=1e-6, abs=1e-12)
+
+
+@pytest.mark.parametrize("q", [(0.0, 0.0, 0.0, 0.0), (2.0, 0.0, 0.0, 0.0)])
+def test_a_true_attitude_that_is_not_a_rotation_is_refused(q):
+    with pytest.raises(ValueError, match="not a unit quaternion"):
+        make().frame((0, 0, 0), q)

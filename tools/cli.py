@@ -5,6 +5,7 @@ import sys
 
 from .compare import compare
 from .environment import environment_lines
+from .hosts import HOSTS
 from .master import MasterError
 from .run import EXIT_CODES, RunError, build_all, parse_overrides, run
 from .scenarios import SCENARIOS
@@ -26,8 +27,9 @@ def main(argv=None):
     go.add_argument("--build", default="build", help="where the FMUs and archives are built (default build/)")
     go.add_argument("--base-step", type=float, help="master base step in s (default: gcd of the step sizes)")
     go.add_argument("--record-every", type=int, default=1, help="record every N-th base tick (default 1)")
-    go.add_argument("--host", default="fmpy", choices=("fmpy", "ecos", "libcosim"),
-                    help="the co-simulation engine (default fmpy: our master)")
+    go.add_argument("--host", default="fmpy", choices=HOSTS,
+                    help="the co-simulation engine (default fmpy: our master; container: the rig as one "
+                         "fmu-manipulation-toolbox FMU in fmpy.simulate_fmu)")
     cmp = commands.add_parser("compare", help="largest difference per variable between two result folders")
     cmp.add_argument("folders", nargs=2, metavar="DIR")
     cmp.add_argument("--tolerance", type=float, default=1e-9,

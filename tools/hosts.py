@@ -15,7 +15,7 @@ from fmpy import read_model_description
 
 from .master import NANOSECONDS, STATUS_COMPLETED, STATUS_ERROR, STATUS_SAFETY_CUTOFF, MasterError, Result
 
-HOSTS = ("fmpy", "ecos", "libcosim")
+HOSTS = ("fmpy", "ecos", "libcosim", "container")
 
 
 def output_columns(system):

@@ -26,7 +26,7 @@ import numpy as np
 from fmpy import calloc, extract, free, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, printLogMessage)
 from fmpy.logging import addLoggerProxy
 
 STATUS_COMPLETED = "completed"
@@ -50,18 +50,24 @@ class Result:
 
 
 class FmuLog:
-    """Collects the FMUs' log messages per instance, for error reports."""
+    """Collects the FMUs' log messages per instance, for error reports.
+
+    fmpy formats an FMU's variadic log message in a native proxy that holds ONE Python logger
+    for the whole process (`addLoggerProxy` replaces it). So there is one callback for the
+    process, registered once and never freed: it hands messages to the FmuLog that is
+    collecting, else prints them as fmpy's default logger does. A logger per run would leave
+    the proxy pointing at a freed callback, and the next fmpy user in the process (fmpy's
+    simulate_fmu, for one) would crash.
+    """
+    collecting = None
 
     def __init__(self):
         self.messages = {}
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
-        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(self.callbacks))
+        self.callbacks = _CALLBACKS
+        FmuLog.collecting = self
 
-    def _log(self, environment, instance, status, category, message):
-        self.messages.setdefault(instance.decode(), []).append((status, message.decode(errors="replace")))
+    def record(self, instance, status, message):
+        self.messages.setdefault(instance, []).append((status, message))
 
     def last(self, instance):
         """The instance's last message, or "no message"."""
@@ -181,6 +187,7 @@ class Master:
         finally:
             for fmu in fmus:
                 fmu.free()
+            FmuLog.collecting = None
 
     def _wire(self, by_name):
         """Check the connections and lay out the bus: every Real output of every FMU."""
@@ -287,6 +294,20 @@ class Master:
         wall = time.perf_counter() - started
         data = np.column_stack((np.array(times) * base, np.array(rows)))
         return Result(status, tick * base, reason, columns, data, wall)
+
+
+def _log_message(environment, instance, status, category, message):
+    if FmuLog.collecting is None:
+        printLogMessage(environment, instance, status, category, message)
+    else:
+        FmuLog.collecting.record(instance.decode(), status, message.decode(errors="replace"))
+
+
+_CALLBACKS = fmi2CallbackFunctions()
+_CALLBACKS.logger = fmi2CallbackLoggerTYPE(_log_message)
+_CALLBACKS.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+_CALLBACKS.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+addLoggerProxy(byref(_CALLBACKS))
 
 
 def _read_outputs(fmu, bus):

@@ -118,8 +118,11 @@ def _run_elsewhere(host, archive, system, workdir, stop, overrides, base_step, r
     if base_step is not None or record_every != 1:
         raise RunError(f"--base-step and --record-every are options of the fmpy master, not of {host}")
     _check_parameters(archive, system, overrides)
-    if overrides:
+    if overrides and host != "container":
         archive = repack(archive, Path(workdir) / "with-overrides.ssp", overrides)
+    if host == "container":
+        from .container import run_container
+        return run_container(system, workdir, stop, STOP_SIGNALS, bar, overrides)
     run_host = hosts.run_ecos if host == "ecos" else hosts.run_libcosim
     return run_host(archive, system, stop, STOP_SIGNALS, bar)
 
