@@ -7,7 +7,10 @@ Prints, best of N runs each (this machine's timings vary by tens of percent run 
 - the same flight with the same components called in-process, no FMI, same coupling
   scheme, and the largest difference between the two flights (0 means the FMI boundary
   changes nothing but the speed);
-- the ratio of the two wall times: the cost of the FMI boundary.
+- the ratio of the two wall times: the cost of the FMI boundary;
+- one line per other host (`--hosts`, default ecos libcosim container), one run each of the same
+  flight through `fwmav run --host`, with its wall time and its ratio to our master's wall time
+  in that same sequence of runs.
 """
 import argparse
 import tempfile
@@ -18,7 +21,7 @@ import numpy as np
 
 from tools.inprocess import BASE, fly_in_process
 from tools.master import Master
-from tools.run import build_all
+from tools.run import build_all, run
 from tools.scenarios import SCENARIOS
 from tools.ssp import open_system
 
@@ -37,6 +40,7 @@ def fly_through_fmus(archive, stop_time):
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--hosts", nargs="*", default=["ecos", "libcosim", "container"])
     args = parser.parse_args()
     scenario = SCENARIOS[SCENARIO]
     stop = scenario.stop_time
@@ -50,6 +54,10 @@ def main():
             started = time.perf_counter()
             direct_states = fly_in_process(scenario.parameters(), stop)
             direct_times.append(time.perf_counter() - started)
+        host_walls = {}
+        for host in ["fmpy", *args.hosts]:
+            summary, _ = run(SCENARIO, out=Path(tmp) / host, build_dir=tmp, host=host)
+            host_walls[host] = (summary["wall_time_s"], summary["status"])
     fmi, direct = min(fmi_times), min(direct_times)
     print(f"{SCENARIO}, {stop:g} s of flight, {round(stop / BASE)} base ticks, best of {args.repeat}:")
     print(f"  four-FMU rig (fmpy master):   wall {fmi:6.2f} s   real-time factor {stop / fmi:5.1f}"
@@ -59,6 +67,12 @@ def main():
     print(f"  FMI boundary cost: {fmi / direct:.2f} x the in-process time")
     print(f"  largest difference in a plant state between the two flights: "
           f"{np.max(np.abs(fmi_states - direct_states)):.3g}")
+    ours = host_walls["fmpy"][0]
+    print(f"  hosts, one run each through fwmav run --host (fmpy: {ours:.2f} s in this sequence):")
+    for host in args.hosts:
+        wall, status = host_walls[host]
+        print(f"    {host:<9} wall {wall:6.2f} s   real-time factor {stop / wall:5.2f}"
+              f"   {wall / ours:5.1f} x our master   ({status})")
 
 
 if __name__ == "__main__":
