@@ -235,3 +235,30 @@ def initialised(build_dir, model):
     finally:
         slave.terminate()
         slave.freeInstance()
+
+
+def test_compare_passes_identical_folders_and_fails_a_difference_above_the_tolerance(ours, tmp_path, capsys):
+    folder = ours["robobee-hover"]
+    assert main(["compare", str(folder), str(folder)]) == 0
+    assert "46 variables" in capsys.readouterr().out
+    changed = tmp_path / "changed"
+    changed.mkdir()
+    lines = (folder / "result.csv").read_text().splitlines()
+    columns = lines[0].split(",")
+    row = lines[100].split(",")
+    at = columns.index("plant.r3")
+    row[at] = repr(float(row[at]) + 1e-3)                 # 1 mm in one row: 1 % of the range
+    lines[100] = ",".join(row)
+    (changed / "result.csv").write_text("\n".join(lines) + "\n")
+    assert main(["compare", str(folder), str(changed), "--tolerance", "0.02"]) == 0
+    capsys.readouterr()
+    assert main(["compare", str(folder), str(changed)]) == 1
+    out, err = capsys.readouterr()
+    assert out.splitlines()[1].split()[0] == "plant.r3"
+    assert "plant.r3 differs by" in err and "above 1e-09" in err
+
+
+def test_compare_of_a_missing_folder_is_a_one_line_error(ours, tmp_path, capsys):
+    assert main(["compare", str(ours["robobee-hover"]), str(tmp_path / "nothing")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert "result.csv: no such file" in err and len(err.splitlines()) == 1

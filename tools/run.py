@@ -106,7 +106,8 @@ def run(target, out=None, stop_time=None, overrides=None, build_dir="build", bas
     _write_csv(out / "result.csv", result)
     _write_json(out / "summary.json", summary)
     from .figure import plot
-    plot(result, summary, out / "figure.png")
+    with np.errstate(over="ignore", invalid="ignore"):      # a diverged flight is drawn as it is
+        plot(result, summary, out / "figure.png")
     return summary, out
 
 
