@@ -1,6 +1,7 @@
-"""The same .ssp in other FMI hosts: ecos (ecospy) and libcosim (libcosimpy).
+"""The same .ssp in other FMI hosts: ecos (ecospy) and libcosim (libcosimpy); the container
+host is tools/container.py, and `fmpy` is our own master (tools/master.py).
 
-Each host imports the archive itself: structure, connections, step-size hints and the one bound
+Each of these two imports the archive itself: structure, connections, step-size hints and the one bound
 parameter set; we only step it one base step at a time and read every Real output after each
 step, so that the result has the columns and rows of tools.master's. Overrides (`--set`) are
 written into the archive's parameter set first (tools.ssp.repack), so every host gets them the

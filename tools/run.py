@@ -112,7 +112,8 @@ def run(target, out=None, stop_time=None, overrides=None, build_dir="build", bas
 
 
 def _run_elsewhere(host, archive, system, workdir, stop, overrides, base_step, record_every, bar):
-    """ecos or libcosim: they read the archive themselves, so overrides go into a copy of it."""
+    """ecos and libcosim read the archive themselves, so overrides go into a copy of it; the
+    container takes them as start values."""
     from . import hosts
     if host not in hosts.HOSTS:
         raise RunError(f"unknown host {host!r} (hosts: {', '.join(hosts.HOSTS)})")
