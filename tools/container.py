@@ -30,11 +30,8 @@ def describe(system, step_size, overrides=None):
                               f"the component must be named after its FMU file")
     linked = {(a, x) for a, x, _, _ in system.connections}
     start = {(c.name, n): v for c in system.components for n, (_, v) in c.parameters.items()}
-    for key, value in (overrides or {}).items():
-        component, _, parameter = key.partition(".")
-        if component not in files:
-            raise MasterError(f"--set {key}: no component {component!r} (components: {', '.join(files)})")
-        start[(component, parameter)] = value
+    for key, value in (overrides or {}).items():          # checked by tools.run before
+        start[tuple(key.split(".", 1))] = value
     return {
         "name": "rig.fmu", "step_size": step_size,
         "auto_link": False, "auto_input": False, "auto_output": False,

@@ -7,6 +7,7 @@ step, so that the result has the columns and rows of tools.master's. Overrides (
 written into the archive's parameter set first (tools.ssp.repack), so every host gets them the
 same way. What the hosts do differently is in docs/hosts.md.
 """
+import math
 import time
 from math import isfinite
 from ctypes import byref, c_double
@@ -14,7 +15,8 @@ from ctypes import byref, c_double
 import numpy as np
 from fmpy import read_model_description
 
-from .master import NANOSECONDS, STATUS_COMPLETED, STATUS_ERROR, STATUS_SAFETY_CUTOFF, MasterError, Result
+from .master import (NANOSECONDS, STATUS_COMPLETED, STATUS_ERROR, STATUS_SAFETY_CUTOFF, MasterError, Result,
+                     step_sizes_ns)
 
 HOSTS = ("fmpy", "ecos", "libcosim", "container")
 
@@ -30,8 +32,8 @@ def output_columns(system):
 
 
 def base_step_of(system):
-    steps = [round(c.step_size * NANOSECONDS) for c in system.components]
-    return np.gcd.reduce(steps) / NANOSECONDS
+    """The base step in s: the greatest common divisor of the step sizes, as the master takes it."""
+    return math.gcd(*step_sizes_ns(system).values()) / NANOSECONDS
 
 
 class _Run:

@@ -163,7 +163,7 @@ class Master:
         self.record_every = int(record_every)
         if self.record_every < 1:
             raise MasterError(f"record decimation {record_every} must be a positive whole number")
-        steps = {c.name: _nanoseconds(c.step_size, c.name) for c in system.components}
+        steps = step_sizes_ns(system)
         base = _nanoseconds(base_step, "base step") if base_step else math.gcd(*steps.values())
         for name, step in steps.items():
             if step % base:
@@ -313,6 +313,11 @@ addLoggerProxy(byref(_CALLBACKS))
 def _read_outputs(fmu, bus):
     fmu.get_real(fmu.component, fmu.out_vr, len(fmu.out_vr), fmu.out_values)
     bus[fmu.out_start:fmu.out_stop] = fmu.out_values[:]      # [:] converts in C, 5x faster
+
+
+def step_sizes_ns(system):
+    """{component: step size in integer nanoseconds}."""
+    return {c.name: _nanoseconds(c.step_size, c.name) for c in system.components}
 
 
 def _nanoseconds(seconds, what):

@@ -130,7 +130,15 @@ def _run_elsewhere(host, archive, system, workdir, stop, overrides, base_step, r
 
 
 def _check_parameters(archive, system, overrides):
-    """Refuse a bad parameter before another host sees it: they do not pass on our FMUs' refusal."""
+    """Refuse a bad or unknown parameter before another host sees it: they do not pass on our
+    FMUs' refusal, and each would word an unknown name its own way."""
+    components = {c.name: c for c in system.components}
+    for key in overrides or {}:
+        component, _, name = key.partition(".")
+        if component not in components:
+            raise RunError(f"--set {key}: no component {component!r} (components: {', '.join(components)})")
+        if name not in components[component].parameters:
+            raise RunError(f"--set {key}: component {component} has no parameter {name!r} in its parameter set")
     for component in system.components:
         declared = {p.name: p for p in COMPONENTS.get(component.name, (None, ()))[1]}
         values = {name: value for name, (_, value) in component.parameters.items()}
