@@ -112,7 +112,7 @@ def test_a_changed_parameter_reaches_each_host(host, ours, build_dir, tmp_path):
     """A lower hover point changes the climb; the same override gives the same flight in every host."""
     stop = FLIGHT_S["robobee-hover"]
     _, changed = run("robobee-hover", out=tmp_path / "changed", build_dir=build_dir, stop_time=stop,
-                     overrides={"controller.hover3": 0.08, "mocap.seed": 7}, host=host)
+                     overrides={"controller.hover3": 0.08, "mocap.seed": 7.0}, host=host)   # as --set gives it
     _, reference = run("robobee-hover", out=tmp_path / "reference", build_dir=build_dir, stop_time=stop,
                        overrides={"controller.hover3": 0.08, "mocap.seed": 7})
     _, data = load_result(changed)

@@ -29,9 +29,11 @@ def describe(system, step_size, overrides=None):
             raise MasterError(f"component {name}: a container would call its FMU {Path(file).stem.lower()!r}; "
                               f"the component must be named after its FMU file")
     linked = {(a, x) for a, x, _, _ in system.connections}
+    kinds = {(c.name, n): kind for c in system.components for n, (kind, _) in c.parameters.items()}
     start = {(c.name, n): v for c in system.components for n, (_, v) in c.parameters.items()}
-    for key, value in (overrides or {}).items():          # checked by tools.run before
-        start[tuple(key.split(".", 1))] = value
+    for key, value in (overrides or {}).items():          # names checked by tools.run before
+        name = tuple(key.split(".", 1))
+        start[name] = int(value) if kinds[name] == "Integer" else float(value)   # --set gives floats
     return {
         "name": "rig.fmu", "step_size": step_size,
         "auto_link": False, "auto_input": False, "auto_output": False,
