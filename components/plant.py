@@ -1,20 +1,26 @@
 """The robot's body: EQ01-EQ03 with stroke-averaged drag, a torque offset and the table.
 
-    m r''  = -m g n3 + f b3 + F_aero
+    m r''  = -m g n3 + F + F_aero
     q'     = 1/2 q * (0, w)
     J w'   = -w x (J w) + tau + tau_aero + tau_offset
 
-The wing model turns the actuation's command channels into the wrench (f, tau). Level 0
-(the paper's, `WING_AVERAGED`) applies the robot's *true* map: (f, tau) = M_true a, which
-defaults to the controller's nominal map but can be perturbed to test robustness.
-Level 1 (flapping-resolved) is reserved for a later issue; its number is taken so that
-the parameter `wing_model` keeps its meaning.
+F and tau (body frame) come from the wing model, the fixed parameter `wing_model`:
+
+- level 0 (`WING_AVERAGED`, the paper's): F = f b3 and (f, tau) = M_true a from the
+  actuation's command channels a; M_true defaults to the controller's nominal map but can be
+  perturbed to test robustness;
+- level 1 (`WING_FLAPPING`, components.wings): every wing's stroke driven by the drive
+  voltages u, with quasi-steady lift and drag through the wingbeat.
+
+The body is integrated with RK4 in equal internal steps of at most dt_internal. The wings'
+wrench enters RK4 at each internal step's start, middle and end, where the wings are exact.
 
 State: r (m, inertial), v = r' (m/s, inertial), q (body to inertial), w (rad/s, body).
 """
 from math import ceil, isfinite
 
 from . import quaternion as quat
+from . import wings
 from .parameters import Parameter, check, matrix, matrix_parameters
 
 G = 9.80665            # m/s^2, standard gravity
@@ -36,14 +42,14 @@ PARAMETERS = (
     Parameter("r2_start", "m", "initial position on the table, n2"),
     Parameter("yaw_start", "rad", "initial heading on the table"),
     Parameter("wing_model", "1", "wing model: 0 stroke-averaged map (level 0), 1 flapping-resolved (level 1)",
-              minimum=0, maximum=0, integer=True),
+              minimum=0, maximum=1, integer=True),
     Parameter("dt_internal", "s", "largest internal integration step (RK4)", positive=True, maximum=0.01),
     Parameter("period", "s", "communication step the plant is designed for", positive=True),
-) + matrix_parameters("M_true", "true actuation map (f in N, tau in N.m, per command unit)", "1")
+) + matrix_parameters("M_true", "true actuation map (f in N, tau in N.m, per command unit)", "1") + wings.PARAMETERS
 
 
 class Plant:
-    """Rigid body on a table, driven by the wing model. Call `step(a, h)` to advance h seconds."""
+    """Rigid body on a table, driven by the wing model. Call `step(a, u, h)` to advance h seconds."""
 
     def __init__(self, params):
         p = check(PARAMETERS, params)
@@ -52,13 +58,14 @@ class Plant:
         self.b_w, self.z_w, self.c_yaw = p["b_w"], p["z_w"], p["c_yaw"]
         self.tau_offset = (p["tau_offset1"], p["tau_offset2"], p["tau_offset3"])
         self.M_true = matrix(p, "M_true")
+        self.wings = wings.Wings(p) if p["wing_model"] == WING_FLAPPING else None
         self.constants = (self.m, *self.J, self.b_w, self.z_w, self.c_yaw, *self.tau_offset)
         self.dt_internal = p["dt_internal"]
         # state = (r, v, q, w): 13 floats, one list, so that a step packs nothing
         self.state = [p["r1_start"], p["r2_start"], 0.0, 0.0, 0.0, 0.0,
                       *quat.from_axis_angle((0.0, 0.0, 1.0), p["yaw_start"]), 0.0, 0.0, 0.0]
         self.on_table = True
-        self.wrench = (0.0, 0.0, 0.0, 0.0)
+        self.wrench = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
     r = property(lambda self: tuple(self.state[0:3]), lambda self, x: self._set(0, x), doc="position (m)")
     v = property(lambda self: tuple(self.state[3:6]), lambda self, x: self._set(3, x), doc="velocity (m/s)")
@@ -68,39 +75,52 @@ class Plant:
     def _set(self, first, values):
         self.state[first:first + len(values)] = values
 
-    def wing_wrench(self, a):
-        """(f, tau1, tau2, tau3) in N and N m from the command channels a1..a4 (level 0)."""
+    def averaged_wrench(self, a):
+        """Level 0: body force and torque (F1, F2, F3, tau1, tau2, tau3) in N and N m from the
+        command channels a1..a4, F = f b3 with (f, tau) = M_true a."""
         a1, a2, a3, a4 = a
         (m11, m12, m13, m14), (m21, m22, m23, m24), (m31, m32, m33, m34), (m41, m42, m43, m44) = self.M_true
-        return (m11 * a1 + m12 * a2 + m13 * a3 + m14 * a4, m21 * a1 + m22 * a2 + m23 * a3 + m24 * a4,
+        return (0.0, 0.0, m11 * a1 + m12 * a2 + m13 * a3 + m14 * a4, m21 * a1 + m22 * a2 + m23 * a3 + m24 * a4,
                 m31 * a1 + m32 * a2 + m33 * a3 + m34 * a4, m41 * a1 + m42 * a2 + m43 * a3 + m44 * a4)
 
-    def step(self, a, h):
-        """Advance by h seconds with the command channels a held constant."""
-        if not isfinite(sum(a)):
-            raise ValueError(f"non-finite wing command {tuple(a)}")
-        self.wrench = self.wing_wrench(a)
+    def step(self, a, u, h):
+        """Advance by h seconds with the command channels a (level 0) or the drive voltages u
+        (V, level 1) held constant."""
+        held = a if self.wings is None else u
+        if not isfinite(sum(held)):
+            raise ValueError(f"non-finite {'wing command' if self.wings is None else 'drive voltage'} {tuple(held)}")
         n = max(1, ceil(h / self.dt_internal - 1e-9))
         dt = h / n
-        for _ in range(n):
+        if self.wings is None:
+            wrenches = [self.averaged_wrench(a)] * (2 * n + 1)
+        else:
+            wrenches = self.wings.advance(u, h, n)
+        for k in range(n):
+            self.wrench = wrenches[2 * k]
             if self.on_table and not self._lifts_off():
                 continue
             self.on_table = False
-            self._rk4(dt)
+            self._rk4(dt, *wrenches[2 * k:2 * k + 3])
             if self.state[2] <= 0.0:
                 self._touch_down()
+        self.wrench = wrenches[-1]
 
     def _lifts_off(self):
-        return self.wrench[0] * quat.tilt_cosine(self.state[6:10]) > self.m * G
+        """Whether the wings' force, seen in the inertial frame, lifts the robot off the table."""
+        F1, F2, F3 = self.wrench[:3]
+        q0, q1, q2, q3 = self.state[6:10]
+        up = 2 * (q1 * q3 - q0 * q2) * F1 + 2 * (q2 * q3 + q0 * q1) * F2 + (1 - 2 * (q1 * q1 + q2 * q2)) * F3
+        return up > self.m * G
 
     def _touch_down(self):
         s = self.state
         s[2] = s[3] = s[4] = s[5] = s[10] = s[11] = s[12] = 0.0
         self.on_table = True
 
-    def derivative(self, s):
-        """Time derivative of the free-flying body's state s = (r, v, q, w), 13 floats."""
-        f, t1, t2, t3 = self.wrench
+    def derivative(self, s, wrench):
+        """Time derivative of the free-flying body's state s = (r, v, q, w), 13 floats, under the
+        wings' body-frame force and torque `wrench` (6 floats)."""
+        F1, F2, F3, t1, t2, t3 = wrench
         m, J1, J2, J3, b, z, c_yaw, o1, o2, o3 = self.constants
         _, _, _, v1, v2, v3, q0, q1, q2, q3, w1, w2, w3 = s
         # R(q), body to inertial
@@ -116,14 +136,15 @@ class Plant:
         # Stroke-averaged drag at the centre of pressure p_w = (0, 0, z_w), body frame.
         Fd1 = -b * (R11 * v1 + R21 * v2 + R31 * v3 + w2 * z)
         Fd2 = -b * (R12 * v1 + R22 * v2 + R32 * v3 - w1 * z)
+        B1, B2 = F1 + Fd1, F2 + Fd2
         # tau_aero = p_w x F_d - c_yaw w3 b3
         T1 = t1 + o1 - z * Fd2
         T2 = t2 + o2 + z * Fd1
         T3 = t3 + o3 - c_yaw * w3
         return (v1, v2, v3,
-                (R11 * Fd1 + R12 * Fd2 + R13 * f) / m,
-                (R21 * Fd1 + R22 * Fd2 + R23 * f) / m,
-                (R31 * Fd1 + R32 * Fd2 + R33 * f) / m - G,
+                (R11 * B1 + R12 * B2 + R13 * F3) / m,
+                (R21 * B1 + R22 * B2 + R23 * F3) / m,
+                (R31 * B1 + R32 * B2 + R33 * F3) / m - G,
                 0.5 * (-q1 * w1 - q2 * w2 - q3 * w3),
                 0.5 * (q0 * w1 + q2 * w3 - q3 * w2),
                 0.5 * (q0 * w2 - q1 * w3 + q3 * w1),
@@ -132,16 +153,15 @@ class Plant:
                 (T2 - (J1 - J3) * w3 * w1) / J2,
                 (T3 - (J2 - J1) * w1 * w2) / J3)
 
-    def _rk4(self, dt):
+    def _rk4(self, dt, start, middle, end):
+        """One RK4 step of dt seconds; the wings' wrench at the step's start, middle and end."""
         s = self.state
         f = self.derivative
-        k1 = f(s)
-        k2 = f([x + 0.5 * dt * d for x, d in zip(s, k1)])
-        k3 = f([x + 0.5 * dt * d for x, d in zip(s, k2)])
-        k4 = f([x + dt * d for x, d in zip(s, k3)])
+        k1 = f(s, start)
+        k2 = f([x + 0.5 * dt * d for x, d in zip(s, k1)], middle)
+        k3 = f([x + 0.5 * dt * d for x, d in zip(s, k2)], middle)
+        k4 = f([x + dt * d for x, d in zip(s, k3)], end)
         c = dt / 6.0
         s = [x + c * (a + 2.0 * (b + e) + g) for x, a, b, e, g in zip(s, k1, k2, k3, k4)]
         s[6:10] = quat.normalize(s[6:10])
         self.state = s
-
-

@@ -5,9 +5,12 @@ components. The FMUs take RoboBee's values as their defaults; the SSP parameter 
 (`ssp/*.ssv`) are written from these dicts by `tools/sspgen.py`. Sources are the paper
 (Calderon et al. 2019), Ma et al. 2013 (Science) and its supplement, Fuller's and
 Chirarattananon's RoboBee models, Helbling and Wood 2018; values marked *estimate* have no
-published figure and are documented defaults. See `docs/parameters.md` for the derivations.
+published figure and are documented defaults. See docs/model.md for the derivations, and
+docs/wings.md for the flapping wings'.
 """
-from math import pi, radians
+from math import atan, cos, pi, radians
+
+from scipy.special import j1
 
 from .parameters import matrix_values
 from .plant import G
@@ -64,7 +67,44 @@ MOCAP = {
 }
 
 
-def _robot(m, J, drag, z_w, c_yaw, M, a_min, a_max, layout, G_stroke, U_max, mocap=MOCAP):
+FLAPPING_FREQUENCY = 100.0                          # Hz, the paper
+STROKE = {"stroke_frequency": FLAPPING_FREQUENCY,   # resonance at the drive, estimate
+          "stroke_damping": 0.5}                    # at resonance the gain 1 / (2 zeta) is then 1, estimate
+
+
+def lift_centre(amplitude):
+    """Lift-weighted mean of cos(phi) over a wingbeat phi = amplitude cos(w t): where, as a
+    fraction of r_cp, the mean lift acts along the wing's mean span (2 J1(amplitude) / amplitude)."""
+    return 2 * j1(amplitude) / amplitude
+
+
+def _wings(m, amplitude, gain, r_cp, b_w, hinges, sides, sweeps, tilt=0.0):
+    """Level-1 wing parameters (docs/wings.md) for wings hinged at `hinges` (x, y, z) in m.
+
+    Hover trim sets c_L: at the stroke amplitude `amplitude` (rad) the wings' mean lift,
+    c_L (amplitude w0)^2 / 2 cos(tilt) each, carries the weight. c_D follows from b_w: in
+    quasi-steady theory a body velocity v along the stroke changes a wing's drag by
+    -4 c_D amplitude w0 / (pi r_cp) v on average (the flapping counter-force), and b_w is
+    that summed over the wings. `tilt` is the magnitude of each stroke plane's inclination;
+    its sign per wing is the sign of that wing's yaw torque in the map (wings 1 and 4 positive).
+    """
+    w0 = 2 * pi * FLAPPING_FREQUENCY
+    n = len(hinges)
+    values = {**STROKE, "r_cp": r_cp,
+              "c_L": m * G / (n * (amplitude * w0) ** 2 / 2 * cos(tilt)),
+              "c_D": pi * r_cp * b_w / (4 * n * amplitude * w0)}
+    for i in range(4):
+        present = i < n
+        x, y, z = hinges[i] if present else (0.0, 0.0, 0.0)
+        values.update({f"wing{i + 1}_gain": gain if present else 0.0,
+                       f"wing{i + 1}_x": x, f"wing{i + 1}_y": y, f"wing{i + 1}_z": z,
+                       f"wing{i + 1}_side": sides[i] if present else 1.0,
+                       f"wing{i + 1}_sweep": sweeps[i] if present else 1.0,
+                       f"wing{i + 1}_tilt": (tilt if i in (0, 3) else -tilt) if present else 0.0})
+    return values
+
+
+def _robot(m, J, drag, z_w, c_yaw, M, a_min, a_max, layout, G_stroke, U_max, wings, mocap=MOCAP):
     gains = _gains(m, J, 2 * pi * 6.0, 0.85, 2 * pi * 1.0, 0.85)
     return {
         "plant": {
@@ -72,13 +112,13 @@ def _robot(m, J, drag, z_w, c_yaw, M, a_min, a_max, layout, G_stroke, U_max, moc
             "tau_offset1": 0.0, "tau_offset2": 0.0, "tau_offset3": 0.0,
             "r1_start": 0.0, "r2_start": 0.0, "yaw_start": 0.0,
             "wing_model": 0, "dt_internal": 0.0005, "period": 0.0005,
-            **matrix_values(M, "M_true"),
+            **matrix_values(M, "M_true"), **wings,
         },
         "actuation": {
             **matrix_values(M, "M_nom"),
             **{f"a_min{i + 1}": a_min[i] for i in range(4)},
             **{f"a_max{i + 1}": a_max[i] for i in range(4)},
-            "saturation_mode": 1, "drive_layout": layout, "frequency": 100.0,
+            "saturation_mode": 1, "drive_layout": layout, "frequency": FLAPPING_FREQUENCY,
             "G": G_stroke, "U_max": U_max, "period": 0.0005,
         },
         "mocap": dict(mocap),
@@ -96,13 +136,20 @@ def robobee():
     f_max = 1343e-6                                  # N (137 mg), the paper
     tau_max = 1.5e-6                                 # N m, Harvard models
     roll_max = tau_max / k_roll
+    G_stroke, z_w, b_w = 7e-3, 9e-3, 2.0e-4          # estimate: hover at about 137 V; RoboBee models; wind tunnel
+    # Level 1: both hinges on the mid-plane at z_w; a positive stroke angle moves the wings aft
+    # (sweep -1), so that a positive mean-stroke offset puts the lift behind the centre of mass
+    # and pitches the thrust forward, as k_pitch > 0 says. k_pitch sets r_cp.
+    r_cp = k_pitch / (m * G * lift_centre(phi_hover))
+    wings = _wings(m, phi_hover, G_stroke, r_cp, b_w, hinges=[(0.0, 0.0, z_w)] * 2, sides=(1.0, -1.0),
+                   sweeps=(-1.0, -1.0))
     return _robot(
         m=m, J=(1.42e-9, 1.34e-9, 0.45e-9),          # kg m^2, Harvard models
-        drag=2.0e-4, z_w=9e-3, c_yaw=2.6e-8,         # wind tunnel; RoboBee models; Fuller
+        drag=b_w, z_w=z_w, c_yaw=2.6e-8,             # Fuller
         M=_diagonal(k_amp, k_roll, k_pitch, k_yaw),
         a_min=(0.0, -roll_max, -tau_max / k_pitch, -0.5),
         a_max=(f_max / k_amp, roll_max, tau_max / k_pitch, 0.5),
-        layout=0, G_stroke=7e-3, U_max=300.0)        # estimates: hover at about 137 V
+        layout=0, G_stroke=G_stroke, U_max=300.0, wings=wings)
 
 
 def bee_plus():
@@ -112,12 +159,24 @@ def bee_plus():
     k_f = m * G / (4 * v_hover)                      # N/V, from hover trim
     k_s = 0.18 * k_f                                 # stroke-plane tilt of about 10 degrees
     thrust_margin = 1.3                              # maximum lift / weight, estimate
+    d1, d2, d3 = 8e-3, 6e-3, 10e-3                   # m, lever arms from the 33-mm span
+    z_w, b_w = 6e-3, 2.5e-4                          # estimates
+    # Level 1: wing i's lift centre sits at EQ05's arms (x, y) = (-+d2, -+d1); each wing spans
+    # outwards from a hinge 2 mm off the mid-plane (estimate), and r_cp puts its lift centre at d1.
+    # The twins of a side are mirror images: a positive stroke moves each away from its twin.
+    # The stroke planes lean by the tilt whose lift gives EQ05's yaw torque: k_s d3 = k_f tan(tilt) d1.
+    phi_hover = 0.70                                 # rad, estimate: Bee+ has the smaller stroke
+    y_hinge = 2e-3
+    sides, sweeps = (-1.0, -1.0, 1.0, 1.0), (-1.0, 1.0, -1.0, 1.0)
+    wings = _wings(m, phi_hover, phi_hover / v_hover, (d1 - y_hinge) / lift_centre(phi_hover), b_w,
+                   hinges=[(sweep * d2, side * y_hinge, z_w) for side, sweep in zip(sides, sweeps)],
+                   sides=sides, sweeps=sweeps, tilt=atan(k_s * d3 / (k_f * d1)))
     return _robot(
         m=m, J=(1.8e-9, 2.0e-9, 1.1e-9),             # estimate from mass and size
-        drag=2.5e-4, z_w=6e-3, c_yaw=5e-8,           # estimates
-        M=_bee_plus_map(k_f, k_s, 8e-3, 6e-3, 10e-3),  # lever arms from the 33-mm span
+        drag=b_w, z_w=z_w, c_yaw=5e-8,               # estimates
+        M=_bee_plus_map(k_f, k_s, d1, d2, d3),
         a_min=(0.0,) * 4, a_max=(thrust_margin * v_hover,) * 4,
-        layout=1, G_stroke=7e-3, U_max=300.0)
+        layout=1, G_stroke=7e-3, U_max=300.0, wings=wings)
 
 
 ROBOTS = {"robobee": robobee, "beeplus": bee_plus}

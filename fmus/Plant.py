@@ -9,7 +9,7 @@ AXES = (1, 2, 3)
 
 
 class Plant(Fmi2Slave):
-    description = "Rigid body of a flapping-wing robot with stroke-averaged wings, drag and a table"
+    description = "Rigid body of a flapping-wing robot on a table, with stroke-averaged (level 0) or flapping (level 1) wings"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -33,7 +33,7 @@ class Plant(Fmi2Slave):
         self.publish()
 
     def step(self, t, h):
-        self.model.step(self.values[self.a], h)
+        self.model.step(self.values[self.a], self.values[self.u], h)
         self.publish()
 
     def publish(self):

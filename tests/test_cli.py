@@ -88,6 +88,7 @@ def test_build_writes_the_fmus_and_archives(tmp_path, capsys):
     assert main(["build", "--out", str(tmp_path)]) == 0
     names = sorted(p.name for p in (tmp_path / "fmus").iterdir())
     assert names == ["Actuation.fmu", "Controller.fmu", "Mocap.fmu", "Plant.fmu"]
-    assert sorted(p.name for p in (tmp_path / "ssp").iterdir()) == [
-        "beeplus-altitude.ssp", "beeplus-hover.ssp", "robobee-hover.ssp"]
+    flights = ["beeplus-altitude", "beeplus-hover", "robobee-hover"]
+    assert sorted(p.name for p in (tmp_path / "ssp").iterdir()) == sorted(
+        f"{name}{level}.ssp" for name in flights for level in ("", "-flapping"))
     shutil.rmtree(tmp_path)

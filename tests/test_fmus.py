@@ -129,7 +129,7 @@ def test_plant_fmu_agrees_with_the_component_called_directly(fmu_factory):
         a = [75e-6 * 9.80665 / k_amp * (1.05 + 0.02 * rng.standard_normal()), *(0.02 * rng.standard_normal(3))]
         fmu.set(["a1", "a2", "a3", "a4"], a)
         fmu.slave.doStep(k * 0.0005, 0.0005)
-        model.step(a, 0.0005)
+        model.step(a, (0.0,) * 4, 0.0005)
         assert fmu.get(names) == [*model.r, *model.v, *model.q, *model.w]
     assert model.r[2] > 0.001                           # it flew
 

@@ -34,7 +34,7 @@ def hover_command(plant):
 
 def run(plant, a, seconds, h=0.0005):
     for _ in range(round(seconds / h)):
-        plant.step(a, h)
+        plant.step(a, (0.0,) * 4, h)
 
 
 def test_free_fall_is_a_parabola():
@@ -128,4 +128,4 @@ def test_bad_parameters_are_refused_by_name(name, value):
 
 def test_non_finite_command_is_refused():
     with pytest.raises(ValueError, match="non-finite"):
-        make().step([math.nan, 0, 0, 0], 0.0005)
+        make().step([math.nan, 0, 0, 0], [0.0] * 4, 0.0005)

@@ -6,7 +6,7 @@ from lxml import etree
 from fmpy.ssp.ssd import validate_tree
 
 from tools import sspgen
-from tools.scenarios import PARAMETER_SETS, SCENARIOS
+from tools.scenarios import SCENARIOS, parameter_sets
 from tools.ssp import COMPONENTS, CONNECTIONS, SspError, extract_archive, read_system
 
 SSP = sspgen.SSP_FOLDER
@@ -19,13 +19,13 @@ def test_committed_ssp_folder_is_what_the_code_generates(tmp_path, build_dir):
 
 def test_files_validate_against_the_ssp_schemas_fmpy_ships():
     validate_tree(etree.parse(str(SSP / "SystemStructure.ssd")).getroot(), "SystemStructureDescription.xsd")
-    for path in SSP.glob("parameters/*/*.ssv"):
+    for path in [*SSP.glob("parameters/*/*.ssv"), *SSP.glob("calibration/*.ssv")]:
         validate_tree(etree.parse(str(path)).getroot(), "SystemStructureParameterValues.xsd")
 
 
 def test_every_robot_and_scenario_has_a_complete_parameter_set():
-    assert set(PARAMETER_SETS) == {"robobee", "beeplus", *SCENARIOS}
-    for set_name in PARAMETER_SETS:
+    assert set(parameter_sets()) == {"robobee", "beeplus", *SCENARIOS}
+    for set_name in parameter_sets():
         for component in COMPONENTS:
             assert (SSP / "parameters" / set_name / f"{component}.ssv").is_file()
 

@@ -3,11 +3,14 @@ import argparse
 import json
 import sys
 
+from components.robots import ROBOTS
+
+from .calibrate import main as calibrate_main
 from .compare import compare
 from .environment import environment_lines
 from .hosts import HOSTS
 from .master import MasterError
-from .run import EXIT_CODES, RunError, build_all, parse_overrides, run
+from .run import EXIT_CODES, OUTPUTS, RunError, build_all, parse_overrides, run
 from .scenarios import SCENARIOS
 from .ssp import SspError
 
@@ -35,6 +38,10 @@ def main(argv=None):
     cmp.add_argument("--tolerance", type=float, default=1e-9,
                      help="largest difference allowed, relative to the variable's range in the first (default 1e-9)")
     cmp.add_argument("--show", type=int, default=10, help="how many variables to list (default 10)")
+    cal = commands.add_parser("calibrate", help="the force sensor: fit the actuation map to the flapping wings")
+    cal.add_argument("robot", choices=ROBOTS)
+    cal.add_argument("--out", help="result folder (default results/calibrate-<robot>/)")
+    cal.add_argument("--set", action="append", metavar="component.param=value", help="override a parameter")
     commands.add_parser("env", help="environment lines that let a non-Python host (the ecos CLI) load the FMUs")
     args = parser.parse_args(argv)
     try:
@@ -57,6 +64,8 @@ def main(argv=None):
                 print(f"fwmav: {worst[0]} differs by {worst[2]:.3g} of its range, above {args.tolerance:g}",
                       file=sys.stderr)
                 return 1
+        elif args.command == "calibrate":
+            calibrate_main(args.robot, args.out or f"results/calibrate-{args.robot}", parse_overrides(args.set))
         elif args.command == "env":
             for line in environment_lines():
                 print(line)
@@ -66,7 +75,7 @@ def main(argv=None):
                                base_step=args.base_step, record_every=args.record_every, progress=True,
                                host=args.host)
             print(json.dumps(summary, indent=2))
-            print(f"results in {out}/ (result.csv, summary.json, figure.png)")
+            print(f"results in {out}/ ({', '.join(OUTPUTS)})")
             if summary["status"] != "completed":
                 print(f"fwmav: {summary['status']}: {summary['reason']}", file=sys.stderr)
             return EXIT_CODES[summary["status"]]

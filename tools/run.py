@@ -1,4 +1,4 @@
-"""`fwmav run`: one co-simulation, its result.csv, summary.json and figure.png."""
+"""`fwmav run`: one co-simulation, its result.csv, summary.json, figure.png and wingbeats.png."""
 import json
 import math
 import sys
@@ -9,15 +9,18 @@ import numpy as np
 
 from components.controller import CUTOFF_REASONS
 from components.quaternion import to_euler_zyx
+from components.robots import robobee
 
 from .build import ROOT, build_fmus
 from .master import STATUS_ERROR, STATUS_SAFETY_CUTOFF, Master, MasterError, Result
 from .scenarios import SCENARIOS
+from .wingbeat import oscillation, plot_wingbeats
 from .ssp import COMPONENTS, SspError, open_system, pack_archive, repack
 
 STOP_SIGNALS = ("controller.safety_cutoff",)
 EXIT_CODES = {"completed": 0, STATUS_ERROR: 1, STATUS_SAFETY_CUTOFF: 3}
 SOURCES = [ROOT / "components", ROOT / "fmus", ROOT / "ssp"]
+OUTPUTS = ("result.csv", "summary.json", "figure.png", "wingbeats.png")
 
 
 class RunError(Exception):
@@ -77,7 +80,7 @@ def run(target, out=None, stop_time=None, overrides=None, build_dir="build", bas
     name = scenario.name if scenario else archive.stem
     out = Path(out) if out else Path("results") / name
     out.mkdir(parents=True, exist_ok=True)
-    for stale in ("result.csv", "summary.json", "figure.png"):
+    for stale in OUTPUTS:
         (out / stale).unlink(missing_ok=True)
     summary = {"scenario": name, "robot": scenario.robot if scenario else "unknown", "host": host,
                "status": STATUS_ERROR, "end_time": 0.0, "reason": ""}
@@ -101,6 +104,8 @@ def run(target, out=None, stop_time=None, overrides=None, build_dir="build", bas
     if progress:
         _progress_bar(1.0, done=True)
     summary.update(summarize(result))
+    # an archive that binds no frequency flies with the Actuation FMU's default, RoboBee's
+    summary.update(oscillation(result, _parameter(system, "actuation", "frequency", robobee()["actuation"]["frequency"])))
     if scenario is None:
         summary["robot"] = _robot_of(system)
     _write_csv(out / "result.csv", result)
@@ -108,6 +113,7 @@ def run(target, out=None, stop_time=None, overrides=None, build_dir="build", bas
     from .figure import plot
     with np.errstate(over="ignore", invalid="ignore"):      # a diverged flight is drawn as it is
         plot(result, summary, out / "figure.png")
+        plot_wingbeats(result, summary, summary["wingbeat_hz"], out / "wingbeats.png")
     return summary, out
 
 
@@ -188,11 +194,17 @@ def _row_interval(d):
     return float(d[1, 0] - d[0, 0]) if len(d) > 1 else 0.0
 
 
-def _robot_of(system):
+def _parameter(system, component_name, name, default=None):
+    """A parameter's value in the archive's parameter set, or `default` if it binds none."""
     for component in system.components:
-        if component.name == "actuation" and "drive_layout" in component.parameters:
-            return {0: "robobee", 1: "beeplus"}.get(int(component.parameters["drive_layout"][1]), "unknown")
-    return "unknown"
+        if component.name == component_name and name in component.parameters:
+            return component.parameters[name][1]
+    return default
+
+
+def _robot_of(system):
+    layout = _parameter(system, "actuation", "drive_layout")
+    return {0: "robobee", 1: "beeplus"}.get(None if layout is None else int(layout), "unknown")
 
 
 def _write_csv(path, result):

@@ -1,12 +1,20 @@
 """The paper's three flights (section VI) as scenarios: a robot's parameter set plus overrides.
 
+Each flight also exists with the flapping-resolved wings (`<name>-flapping`): the plant's
+wing model 1 at an internal step of FLAPPING_STEP, and the actuation flying with the map that
+`fwmav calibrate` fitted to those wings (ssp/calibration/), as the paper's robots flew with
+maps measured on a force sensor.
+
 Each scenario becomes an SSP parameter set (`ssp/parameters/<name>/<component>.ssv`) and an
 archive `build/ssp/<name>.ssp`. The robot sets themselves (`robobee`, `beeplus`) are parameter
 sets too, with the default flight of `components.robots.FLIGHT`.
 """
 from dataclasses import dataclass, field
 
+from components.plant import WING_FLAPPING
 from components.robots import ROBOTS
+
+from .calibrate import calibrated_map
 
 
 @dataclass(frozen=True)
@@ -16,13 +24,30 @@ class Scenario:
     summary: str
     stop_time: float                                    # s
     overrides: dict = field(default_factory=dict)       # {component: {parameter: value}}
+    calibrated: bool = False                            # the actuation flies with ssp/calibration/<robot>.ssv
 
     def parameters(self):
         """The complete parameter set {component: {parameter: value}}."""
         values = ROBOTS[self.robot]()
         for component, changes in self.overrides.items():
             values[component].update(changes)
+        if self.calibrated:
+            values["actuation"].update(calibrated_map(self.robot))
         return values
+
+
+# s: the flapping plant's internal step. Halving it changes an airborne flight by less than
+# 1 um in position and 1e-5 in the attitude quaternion over 2 s (tests/test_flapping.py).
+FLAPPING_STEP = 0.00025
+
+
+def flapping(scenario):
+    """The same flight with the flapping-resolved wings and the calibrated map."""
+    overrides = {component: dict(values) for component, values in scenario.overrides.items()}
+    overrides.setdefault("plant", {}).update(wing_model=WING_FLAPPING, dt_internal=FLAPPING_STEP)
+    return Scenario(f"{scenario.name}-flapping", scenario.robot,
+                    f"{scenario.summary.split(':')[0]} with flapping wings (level 1) and the calibrated map",
+                    scenario.stop_time, overrides, calibrated=True)
 
 
 # A 10-s Bee+ flight: take off at 0.5 s, climb 1.5 s to 10 cm, land from 8 s.
@@ -42,7 +67,10 @@ SCENARIOS = {s.name: s for s in (
              10.0,
              {"controller": dict(_BEEPLUS_FLIGHT)}),
 )}
+SCENARIOS.update({f.name: f for f in map(flapping, list(SCENARIOS.values()))})
 
-# Parameter sets written to ssp/: each robot with its default flight, and each scenario.
-PARAMETER_SETS = {**{name: make() for name, make in ROBOTS.items()},
-                  **{name: s.parameters() for name, s in SCENARIOS.items()}}
+
+def parameter_sets():
+    """The parameter sets written to ssp/: each robot with its default flight, and each scenario."""
+    return {**{name: make() for name, make in ROBOTS.items()},
+            **{name: s.parameters() for name, s in SCENARIOS.items()}}

@@ -1,10 +1,11 @@
-"""Regenerate `ssp/` (SystemStructure.ssd and every parameter set) from the code.
+"""Regenerate `ssp/` (SystemStructure.ssd, every parameter set, the calibrations) from the code.
 
     python -m tools.sspgen          # rewrite ssp/
     python -m tools.sspgen --check  # exit 1 if ssp/ differs from what the code gives
 
 The committed files are what other FMI hosts read; this keeps them in step with
-`components/robots.py` and `tools/scenarios.py`.
+`components/robots.py` and `tools/scenarios.py`. The calibrations come first: the flapping
+scenarios' parameter sets fly with them.
 """
 import argparse
 import filecmp
@@ -12,8 +13,11 @@ import sys
 import tempfile
 from pathlib import Path
 
+from components.robots import ROBOTS
+
 from .build import ROOT, build_fmus
-from .scenarios import PARAMETER_SETS, SCENARIOS
+from .calibrate import calibrate, write_calibration
+from .scenarios import SCENARIOS, parameter_sets
 from .ssp import write_ssp_folder
 
 SSP_FOLDER = ROOT / "ssp"
@@ -21,7 +25,9 @@ DEFAULT_SET = "robobee-hover"
 
 
 def generate(folder, fmu_dir):
-    write_ssp_folder(folder, fmu_dir, PARAMETER_SETS, DEFAULT_SET, SCENARIOS[DEFAULT_SET].stop_time)
+    for robot, make in ROBOTS.items():
+        write_calibration(Path(folder) / "calibration" / f"{robot}.ssv", calibrate(robot, make()))
+    write_ssp_folder(folder, fmu_dir, parameter_sets(), DEFAULT_SET, SCENARIOS[DEFAULT_SET].stop_time)
 
 
 def differences(folder_a, folder_b):

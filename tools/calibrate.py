@@ -1,0 +1,173 @@
+"""`fwmav calibrate ROBOT`: the rig's force sensor, on the flapping-resolved wings (level 1).
+
+The paper measured the RoboBee's mean lift with a micro-force sensor. Here the body is held
+fixed and the wings are driven, through the robot's actuation (its map, limits and 2-kHz
+held drive voltages), along one sweep per wrench axis: the commands
+a = a_hover + s M_nom^-1 e_j, for s spread over what the channel limits allow. The wrench
+(f, tau1, tau2, tau3) is averaged over whole wingbeats once the strokes have settled, and
+the linear map W = M a is fitted to all sweeps by least squares. The fitted map, written as
+the actuation's M_nom in an .ssv file, is what the flapping scenarios fly with.
+"""
+from dataclasses import dataclass
+from math import ceil
+from pathlib import Path
+
+import numpy as np
+
+from components import actuation as actuation_component
+from components.actuation import Actuation
+from components.parameters import matrix_values
+from components.plant import G, WING_FLAPPING, Plant
+from components.robots import ROBOTS
+
+from .build import ROOT
+from .ssp import read_parameter_set, write_parameter_set
+
+CALIBRATION_FOLDER = ROOT / "ssp" / "calibration"
+AXES = ("f", "tau1", "tau2", "tau3")
+LEVELS = 9                  # commands per sweep
+THRUST_RANGE = (0.5, 1.5)   # the thrust sweep, in weights: what a flight asks for (the torques sweep their full range)
+SETTLE_BEATS = 10           # wingbeats before averaging: the stroke transient decays as exp(-zeta w_r t)
+AVERAGE_BEATS = 10          # wingbeats averaged per command
+
+
+def mean_wrench(parameters, a, settle=SETTLE_BEATS, beats=AVERAGE_BEATS):
+    """(f, tau1, tau2, tau3) of the wings, in N and N m, averaged over whole wingbeats with the body
+    held fixed, for the command channels a held by the robot's driver.
+
+    f is the force along b3; the other force components average out by symmetry and are not
+    part of the map.
+    """
+    actuation = Actuation(parameters["actuation"])
+    wings = Plant(dict(parameters["plant"], wing_model=WING_FLAPPING)).wings
+    h = parameters["actuation"]["period"]
+    n = max(1, ceil(h / parameters["plant"]["dt_internal"] - 1e-9))
+    ticks_per_beat = round(1.0 / (parameters["actuation"]["frequency"] * h))
+    total = np.zeros(6)
+    for tick in range((settle + beats) * ticks_per_beat):
+        u = actuation.voltages(a, tick * h)[0]
+        w = np.array(wings.advance(u, h, n))
+        if tick >= settle * ticks_per_beat:         # Simpson's rule over each internal step
+            total += (w[0:-1:2].sum(0) + 4 * w[1::2].sum(0) + w[2::2].sum(0)) / (6 * n)
+    mean = total / (beats * ticks_per_beat)
+    return mean[[2, 3, 4, 5]]
+
+
+def sweeps(actuation, m):
+    """{axis: list of commands a}: from the hover trim along each wrench axis, within the limits
+    (and for the thrust within THRUST_RANGE)."""
+    M_inv = np.array(actuation.M_inv)
+    lo, hi = np.array(actuation.a_min), np.array(actuation.a_max)
+    hover = M_inv @ np.array([m * G, 0.0, 0.0, 0.0])
+    result = {}
+    for j, axis in enumerate(AXES):
+        d = M_inv[:, j]
+        with np.errstate(divide="ignore"):
+            bounds = np.sort(np.stack([(lo - hover) / d, (hi - hover) / d]), axis=0)
+        s_lo, s_hi = np.max(bounds[0][d != 0]), np.min(bounds[1][d != 0])
+        if axis == "f":
+            s_lo, s_hi = max(s_lo, (THRUST_RANGE[0] - 1) * m * G), min(s_hi, (THRUST_RANGE[1] - 1) * m * G)
+        result[axis] = [hover + s * d for s in np.linspace(s_lo, s_hi, LEVELS)]
+    return result
+
+
+@dataclass
+class Calibration:
+    robot: str
+    nominal: np.ndarray           # M_nom, 4 x 4
+    fitted: np.ndarray            # M fitted to the sweeps, 4 x 4
+    commands: dict                # {axis: array (LEVELS, 4)}
+    wrenches: dict                # {axis: array (LEVELS, 4)} measured
+
+    @property
+    def gain(self):
+        """M_fit M_nom^-1: the wrench the wings give per wrench the controller asks for (identity if
+        the nominal map were right)."""
+        return self.fitted @ np.linalg.inv(self.nominal)
+
+    def nonlinearity(self):
+        """{axis: largest |measured - fitted| along that axis's sweep, as a fraction of its swept range}."""
+        result = {}
+        for j, axis in enumerate(AXES):
+            measured = self.wrenches[axis][:, j]
+            fitted = self.commands[axis] @ self.fitted[j]
+            result[axis] = float(np.max(np.abs(measured - fitted)) / np.ptp(measured))
+        return result
+
+    def report(self):
+        lines = [f"{self.robot}: wingbeat-averaged wrench with the body held fixed, {LEVELS} commands "
+                 f"per axis, {AVERAGE_BEATS} wingbeats each"]
+        lines.append("wrench given per wrench asked (M_fit M_nom^-1; 1 on the diagonal if the nominal map were right):")
+        for name, row in zip(AXES, self.gain):
+            lines.append(f"  {name:<5}" + "".join(f"{x:10.3f}" for x in row))
+        lines.append("nonlinearity (largest departure from the fitted line / swept range): " +
+                     ", ".join(f"{axis} {100 * x:.1f} %" for axis, x in self.nonlinearity().items()))
+        lines.append(f"swept ranges: " + ", ".join(
+            f"{axis} {np.min(self.wrenches[axis][:, j]):.3g}..{np.max(self.wrenches[axis][:, j]):.3g}"
+            for j, axis in enumerate(AXES)) + " (N, N m)")
+        lines.extend(self._coefficients())
+        return "\n".join(lines)
+
+    def _coefficients(self):
+        """The paper's coefficients: EQ04's k (RoboBee) or EQ05's k_f, k_s and lever arms (Bee+)."""
+        def pair(name, nominal, fitted, unit):
+            return f"  {name:<8} nominal {nominal:10.4g}  fitted {fitted:10.4g} {unit}  ({fitted / nominal:6.3f} x)"
+        N, F = self.nominal, self.fitted
+        if N[1, 0] == 0.0 and N[0, 1] == 0.0:           # EQ04: a diagonal map
+            names = (("k_amp", "N/rad"), ("k_roll", "N m/rad"), ("k_pitch", "N m/rad"), ("k_yaw", "N m"))
+            return ["EQ04 coefficients:"] + [pair(n, N[i, i], F[i, i], u) for i, (n, u) in enumerate(names)]
+        k = lambda M, row: np.mean(np.abs(M[row]))
+        lines = ["EQ05 coefficients (row means of |M|):", pair("k_f", k(N, 0), k(F, 0), "N/V")]
+        for row, name in ((1, "d1"), (2, "d2")):
+            lines.append(pair(name, k(N, row) / k(N, 0), k(F, row) / k(F, 0), "m (with k_f)"))
+        lines.append(pair("k_s d3", k(N, 3), k(F, 3), "N m/V"))
+        return lines
+
+
+def calibrate(robot, parameters):
+    """Sweep, measure and fit one robot's parameter set {component: {parameter: value}}."""
+    actuation = Actuation(parameters["actuation"])
+    commands = {axis: np.array(sweep) for axis, sweep in sweeps(actuation, parameters["plant"]["m"]).items()}
+    wrenches = {axis: np.array([mean_wrench(parameters, a) for a in sweep]) for axis, sweep in commands.items()}
+    A = np.concatenate(list(commands.values()))
+    W = np.concatenate(list(wrenches.values()))
+    fitted = np.linalg.lstsq(A, W, rcond=None)[0].T
+    return Calibration(robot, np.array(actuation.M_nom), fitted, commands, wrenches)
+
+
+def calibration_file(robot):
+    return CALIBRATION_FOLDER / f"{robot}.ssv"
+
+
+def write_calibration(path, calibration):
+    """The fitted map as the actuation's M_nom, an SSP parameter set named `<robot>-calibrated`."""
+    declared = [p for p in actuation_component.PARAMETERS if p.name.startswith("M_nom")]
+    write_parameter_set(path, f"{calibration.robot}-calibrated", declared, matrix_values(calibration.fitted, "M_nom"))
+
+
+def calibrated_map(robot):
+    """{M_nom11: .., M_nom44: ..} from the committed calibration of `robot` (ssp/calibration/)."""
+    _, values = read_parameter_set(calibration_file(robot))
+    return {name: value for name, (_, value) in values.items()}
+
+
+def main(robot, out, overrides=None):
+    """`fwmav calibrate`: calibrate a robot's parameter set (with overrides {"plant.c_L": value});
+    write out/actuation.ssv and out/report.txt; print the report. Returns the folder."""
+    if robot not in ROBOTS:
+        raise ValueError(f"unknown robot {robot!r} (robots: {', '.join(ROBOTS)})")
+    parameters = ROBOTS[robot]()
+    for key, value in (overrides or {}).items():
+        component, _, name = key.partition(".")
+        if name not in parameters.get(component, {}):
+            raise ValueError(f"--set {key}: {robot} has no parameter {name!r} in component {component!r}")
+        parameters[component][name] = value
+    calibration = calibrate(robot, parameters)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_calibration(out / "actuation.ssv", calibration)
+    (out / "report.txt").write_text(calibration.report() + "\n")
+    print(calibration.report())
+    print(f"fitted map in {out}/actuation.ssv (the actuation's M_nom); the committed ones are "
+          f"{CALIBRATION_FOLDER.relative_to(ROOT)}/, regenerated by python -m tools.sspgen")
+    return out

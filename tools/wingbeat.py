@@ -1,0 +1,95 @@
+"""The body's oscillation at the wingbeat frequency: its amplitude for the summary, and wingbeats.png.
+
+The window is the longest stretch of uninterrupted flight, less half a second at each end
+(take-off and landing), cut to whole wingbeats. The amplitude at frequency f is the
+Hann-windowed Fourier coefficient there, 2 |sum w x exp(-2 pi i f t)| / sum w: exact for a
+sinusoid of that frequency, while the slow control motions, hundreds of frequency bins away,
+leak into it negligibly.
+"""
+import numpy as np
+
+from components.quaternion import to_euler_zyx
+
+TRIM_S = 0.5            # s left out at each end of the flight
+
+
+def attitude_deg(result):
+    """(roll, pitch) of the body at every row, in degrees."""
+    col = {name: i for i, name in enumerate(result.columns)}
+    q = result.data[:, [col[f"plant.q{j}"] for j in range(4)]]
+    euler = np.degrees([to_euler_zyx(row) for row in q])
+    return euler[:, 2], euler[:, 1]
+
+
+def flight_window(result, wingbeat_hz):
+    """Row indices of the analysed window, or an empty range if the flight was too short."""
+    col = {name: i for i, name in enumerate(result.columns)}
+    d = result.data
+    if len(d) < 2:
+        return range(0)
+    airborne = np.concatenate([[False], d[:, col["plant.airborne"]] > 0.5, [False]])
+    edges = np.flatnonzero(np.diff(airborne.astype(int)))
+    starts, ends = edges[0::2], edges[1::2]
+    if len(starts) == 0:
+        return range(0)
+    longest = np.argmax(ends - starts)
+    dt = d[1, 0] - d[0, 0]
+    trim = int(round(TRIM_S / dt))
+    first, last = starts[longest] + trim, ends[longest] - trim
+    per_beat = 1.0 / (wingbeat_hz * dt)
+    beats = int((last - first) // per_beat)
+    return range(first, first + int(round(beats * per_beat))) if beats >= 4 else range(0)
+
+
+def amplitude_at(t, x, frequency):
+    """Amplitude of x(t) at `frequency` (Hz), Hann window."""
+    w = np.hanning(len(t))
+    return float(2 * abs(np.sum(w * (x - np.mean(x)) * np.exp(-2j * np.pi * frequency * t))) / np.sum(w))
+
+
+def oscillation(result, wingbeat_hz):
+    """Summary fields: the body's roll and pitch amplitude at the wingbeat frequency (deg)."""
+    window = flight_window(result, wingbeat_hz)
+    fields = {"wingbeat_hz": wingbeat_hz, "wingbeat_roll_amplitude_deg": None, "wingbeat_pitch_amplitude_deg": None}
+    if len(window):
+        t = result.data[window, 0]
+        roll, pitch = (x[window] for x in attitude_deg(result))
+        fields["wingbeat_roll_amplitude_deg"] = amplitude_at(t, roll, wingbeat_hz)
+        fields["wingbeat_pitch_amplitude_deg"] = amplitude_at(t, pitch, wingbeat_hz)
+    return fields
+
+
+def plot_wingbeats(result, summary, wingbeat_hz, path, beats=5):
+    """wingbeats.png: roll and pitch over a few wingbeats mid-flight, and the spectrum of pitch."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    window = flight_window(result, wingbeat_hz)
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 7))
+    if len(window):
+        t = result.data[window, 0]
+        roll, pitch = (x[window] for x in attitude_deg(result))
+        middle = len(t) // 2
+        shown = slice(middle, middle + int(round(beats / (wingbeat_hz * (t[1] - t[0])))) + 1)
+        top.plot(1000 * (t[shown] - t[shown][0]), roll[shown], "C1.-", lw=1, label="roll")
+        top.plot(1000 * (t[shown] - t[shown][0]), pitch[shown], "C2.-", lw=1, label="pitch")
+        top.set_xlabel(f"time from t = {t[shown][0]:.3f} s (ms)")
+        top.set_ylabel("angle (deg)")
+        top.legend(loc="upper right", fontsize=8)
+        w = np.hanning(len(t))
+        spectrum = 2 * np.abs(np.fft.rfft(w * (pitch - np.mean(pitch)))) / np.sum(w)
+        frequencies = np.fft.rfftfreq(len(t), t[1] - t[0])
+        bottom.semilogy(frequencies[1:], spectrum[1:], "C2", lw=1)
+        bottom.axvline(wingbeat_hz, color="k", ls="--", lw=0.8)
+        bottom.annotate(f"wingbeat {wingbeat_hz:g} Hz: pitch {summary['wingbeat_pitch_amplitude_deg']:.3g} deg",
+                        (wingbeat_hz, 0.95), xycoords=("data", "axes fraction"), ha="left", va="top", fontsize=8)
+        bottom.set_xlabel("frequency (Hz)")
+        bottom.set_ylabel("pitch amplitude (deg)")
+        bottom.set_title(f"spectrum of pitch over {t[-1] - t[0]:.1f} s of flight", fontsize=9)
+    else:
+        top.text(0.5, 0.5, "no stretch of flight long enough to analyse", ha="center", transform=top.transAxes)
+    fig.suptitle(f"{summary['scenario']} ({summary['robot']}): the body over a few wingbeats")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
