@@ -1,6 +1,6 @@
-"""How fast the rig flies the 20-s robobee-hover, and what the FMI boundary costs.
+"""How fast the rig flies the 20-s robobee-hover (or another scenario), and what the FMI boundary costs.
 
-    python benchmarks/rig_speed.py [--repeat N]
+    python benchmarks/rig_speed.py [--repeat N] [--scenario robobee-hover-flapping] [--hosts ...]
 
 Prints, best of N runs each (this machine's timings vary by tens of percent run to run):
 - the full four-FMU rig under the fmpy master (tools.master), recording every base tick;
@@ -25,9 +25,6 @@ from tools.run import build_all, run
 from tools.scenarios import SCENARIOS
 from tools.ssp import open_system
 
-SCENARIO = "robobee-hover"
-
-
 def fly_through_fmus(archive, stop_time):
     with tempfile.TemporaryDirectory() as workdir:
         system = open_system(archive, workdir)
@@ -41,7 +38,9 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--hosts", nargs="*", default=["ecos", "libcosim", "container"])
+    parser.add_argument("--scenario", default="robobee-hover", choices=SCENARIOS)
     args = parser.parse_args()
+    SCENARIO = args.scenario
     scenario = SCENARIOS[SCENARIO]
     stop = scenario.stop_time
     with tempfile.TemporaryDirectory() as tmp:

@@ -1,11 +1,14 @@
 """The command line on bad input: one line naming what is wrong, a non-zero exit, no traceback."""
+import csv
 import json
 import shutil
 import zipfile
 
 import pytest
 
+from components.robots import bee_plus
 from tools.cli import main
+from tools.ssp import read_parameter_set
 
 
 def fails(capsys, *argv):
@@ -92,3 +95,32 @@ def test_build_writes_the_fmus_and_archives(tmp_path, capsys):
     assert sorted(p.name for p in (tmp_path / "ssp").iterdir()) == sorted(
         f"{name}{level}.ssp" for name in flights for level in ("", "-flapping"))
     shutil.rmtree(tmp_path)
+
+
+def test_calibrate_writes_the_fitted_map_and_its_report(tmp_path, capsys):
+    assert main(["calibrate", "beeplus", "--out", str(tmp_path / "nominal")]) == 0
+    assert main(["calibrate", "beeplus", "--out", str(tmp_path / "double"), "--set", "plant.c_L=5e-9"]) == 0
+    report = (tmp_path / "nominal" / "report.txt").read_text()
+    assert "EQ05 coefficients" in report and "nonlinearity" in report
+    _, nominal = read_parameter_set(tmp_path / "nominal" / "actuation.ssv")
+    _, double = read_parameter_set(tmp_path / "double" / "actuation.ssv")
+    c_L = bee_plus()["plant"]["c_L"]
+    # the lift, and so the thrust row, is proportional to c_L
+    assert double["M_nom11"][1] / nominal["M_nom11"][1] == pytest.approx(5e-9 / c_L, rel=1e-3)
+
+
+def test_calibrate_refuses_a_parameter_the_robot_does_not_have(tmp_path, capsys):
+    assert main(["calibrate", "robobee", "--out", str(tmp_path), "--set", "plant.lift=1"]) == 1
+    assert "plant.lift" in capsys.readouterr().err
+
+
+def test_thrust_margin_flies_each_margin_and_mode(tmp_path, build_dir, capsys):
+    assert main(["thrust-margin", "--margins", "1.02", "1.3", "--out", str(tmp_path), "--build", str(build_dir)]) == 0
+    rows = list(csv.DictReader(open(tmp_path / "table.csv")))
+    assert [(r["saturation"], float(r["margin"])) for r in rows] == [
+        ("clip", 1.02), ("clip", 1.3), ("keep torque", 1.02), ("keep torque", 1.3)]
+    by = {(r["saturation"], float(r["margin"])): r for r in rows}
+    for mode in ("clip", "keep torque"):       # too little thrust: saturated, and it barely leaves the table
+        assert float(by[(mode, 1.02)]["saturated_fraction"]) > 0.5 > float(by[(mode, 1.3)]["saturated_fraction"])
+        assert float(by[(mode, 1.02)]["airborne_time_s"]) < float(by[(mode, 1.3)]["airborne_time_s"])
+    assert (tmp_path / "figure.png").stat().st_size > 0

@@ -12,6 +12,7 @@ from .hosts import HOSTS
 from .master import MasterError
 from .run import EXIT_CODES, OUTPUTS, RunError, build_all, parse_overrides, run
 from .scenarios import SCENARIOS
+from .thrust_margin import MARGINS, experiment
 from .ssp import SspError
 
 
@@ -42,6 +43,10 @@ def main(argv=None):
     cal.add_argument("robot", choices=ROBOTS)
     cal.add_argument("--out", help="result folder (default results/calibrate-<robot>/)")
     cal.add_argument("--set", action="append", metavar="component.param=value", help="override a parameter")
+    margin = commands.add_parser("thrust-margin", help="beeplus-hover over a range of maximum lift / weight")
+    margin.add_argument("--margins", type=float, nargs="+", default=list(MARGINS), help="maximum lift / weight")
+    margin.add_argument("--out", default="results/thrust-margin", help="result folder (default results/thrust-margin/)")
+    margin.add_argument("--build", default="build", help="where the FMUs and archives are built (default build/)")
     commands.add_parser("env", help="environment lines that let a non-Python host (the ecos CLI) load the FMUs")
     args = parser.parse_args(argv)
     try:
@@ -66,6 +71,9 @@ def main(argv=None):
                 return 1
         elif args.command == "calibrate":
             calibrate_main(args.robot, args.out or f"results/calibrate-{args.robot}", parse_overrides(args.set))
+        elif args.command == "thrust-margin":
+            experiment(args.out, args.margins, args.build)
+            print(f"results in {args.out}/ (table.csv, summary.json, figure.png, one folder per flight)")
         elif args.command == "env":
             for line in environment_lines():
                 print(line)

@@ -1,0 +1,182 @@
+"""The flapping-resolved wings (level 1): stroke dynamics, wrench, body oscillation, closed loop.
+
+Checked against analytic results (the exact stroke discretisation, the hover trim on the
+periodic orbit), the level-0 map near hover, and the paper's section IV and VI observations.
+"""
+import copy
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import cumulative_trapezoid, trapezoid
+
+from components.actuation import Actuation
+from components.plant import G, Plant
+from components.robots import bee_plus, robobee
+from tools.calibrate import calibrate, mean_wrench
+from tools.inprocess import BASE, InProcessRig
+from tools.run import run
+from tools.scenarios import FLAPPING_STEP, SCENARIOS
+from tools.wingbeat import amplitude_at
+
+ROBOTS = {"robobee": robobee, "beeplus": bee_plus}
+
+
+def flapping(make, **plant_changes):
+    p = make()
+    p["plant"].update(wing_model=1, dt_internal=FLAPPING_STEP, **plant_changes)
+    return p
+
+
+def hover_command(p):
+    """Channels whose wingbeat-averaged lift is the weight: the nominal trim, rescaled once
+    (lift grows with the square of the drive amplitude, so one rescaling is exact)."""
+    actuation, m = Actuation(p["actuation"]), p["plant"]["m"]
+    a = np.array(actuation.M_inv) @ [m * G, 0.0, 0.0, 0.0]
+    return list(a * math.sqrt(m * G / mean_wrench(p, a)[0]))
+
+
+def test_a_held_voltage_gives_the_analytic_step_response_of_the_stroke():
+    p = flapping(robobee)["plant"]
+    wings = Plant(p).wings
+    wr, zeta, gain, u = 2 * math.pi * p["stroke_frequency"], p["stroke_damping"], p["wing1_gain"], 100.0
+    wd = wr * math.sqrt(1 - zeta ** 2)
+    for k in range(1, 41):
+        wings.advance([u, u, 0.0, 0.0], BASE, 2)
+        t = k * BASE
+        phi = gain * u * (1 - math.exp(-zeta * wr * t) * (math.cos(wd * t) + zeta * wr / wd * math.sin(wd * t)))
+        assert wings.stroke[0][0] == pytest.approx(phi, rel=1e-10, abs=1e-13)
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_lift_pulses_twice_per_wingbeat_and_averages_to_the_weight_at_the_nominal_trim(robot):
+    p = flapping(ROBOTS[robot])
+    actuation, wings = Actuation(p["actuation"]), Plant(p["plant"]).wings
+    a = list(np.array(actuation.M_inv) @ [p["plant"]["m"] * G, 0, 0, 0])
+    lift = []
+    for k in range(60):                     # 3 wingbeats; the last one is kept
+        lift += [w[2] for w in wings.advance(actuation.voltages(a, k * BASE)[0], BASE, 2)[1:]]
+    beat = np.array(lift[-80:])              # 20 ticks of 4 instants each
+    peaks = np.flatnonzero((beat > np.roll(beat, 1)) & (beat > np.roll(beat, -1)) & (beat > beat.mean()))
+    assert len(peaks) == 2
+    # the driver's 2-kHz hold lowers the stroke amplitude by sinc(pi/20): 0.8 % of the lift
+    assert mean_wrench(p, a)[0] / (p["plant"]["m"] * G) == pytest.approx(math.sin(math.pi / 20) ** 2 / (math.pi / 20) ** 2, abs=2e-3)
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_wingbeat_averaged_thrust_agrees_with_the_level_0_map_near_hover(robot):
+    p = flapping(ROBOTS[robot])
+    actuation = Actuation(p["actuation"])
+    M = np.array(p["actuation"]["M_nom11"] and actuation.M_nom)
+    for thrust in (0.95, 1.0, 1.05):        # weights
+        a = np.array(actuation.M_inv) @ [thrust * p["plant"]["m"] * G, 0, 0, 0]
+        assert mean_wrench(p, a)[0] == pytest.approx((M @ a)[0], rel=0.10)
+
+
+def test_robobee_roll_and_pitch_torques_agree_with_the_level_0_map_within_10_percent():
+    calibration = calibrate("robobee", flapping(robobee))
+    assert calibration.gain[1, 1] == pytest.approx(1.0, abs=0.10)
+    assert calibration.gain[2, 2] == pytest.approx(1.0, abs=0.10)
+
+
+def test_the_fitted_torques_depart_from_the_linear_maps_as_quadratic_lift_predicts():
+    """Lift grows as the square of a wing's drive amplitude, so near hover a differential
+    amplitude gives twice the secant's torque: Bee+'s EQ05 torques (secant k_f) come out about
+    twice as large. The split cycle's yaw, with c_D from b_w, is 20 times the 1e-7 estimate."""
+    bee = calibrate("beeplus", flapping(bee_plus))
+    assert 1.7 < bee.gain[1, 1] < 2.1                     # roll: 2, less the lift centre moving inwards
+    assert 1.7 < bee.gain[3, 3] < 2.1                     # yaw
+    assert bee.gain[2, 2] > bee.gain[1, 1]                # pitch: plus the tilted lift at z_w
+    assert 10 < calibrate("robobee", flapping(robobee)).gain[3, 3] < 40
+
+
+def test_a_mean_stroke_offset_gives_robobee_the_pitch_torque_of_the_map():
+    p = flapping(robobee)
+    hover = hover_command(p)
+    for offset in (-0.05, 0.05):            # rad of theta_pitch
+        tau2 = mean_wrench(p, [hover[0], 0.0, offset, 0.0])[2]
+        assert np.sign(tau2) == np.sign(p["plant"]["M_true33"] * offset)
+        assert tau2 == pytest.approx(p["plant"]["M_true33"] * offset, rel=0.10)
+
+
+def test_bee_plus_hover_trim_on_its_periodic_orbit_holds_position_open_loop():
+    """Open loop and without drag (which destabilises the open loop), the trimmed wings hold
+    the body in place once it starts on the wingbeat's periodic orbit: velocity and rates
+    minus their wingbeat means, integrated from the wrench over one wingbeat. (RoboBee's
+    free body cannot: its pitch oscillation at the wingbeat, times the fore-aft drag that drives
+    it, has a mean, a vertical force of about 1 % of the weight that the fixed-body trim lacks.
+    It holds its hover in closed loop, below.)"""
+    p = flapping(bee_plus, b_w=0.0, c_yaw=0.0)
+    actuation, a = Actuation(p["actuation"]), hover_command(p)
+    plant = Plant(p["plant"])
+    plant.on_table, plant.r = False, (0.0, 0.0, 0.1)
+    m, J = p["plant"]["m"], np.array(plant.J)
+    beat = round(1 / (p["actuation"]["frequency"] * BASE))
+    for k in range(10 * beat):              # settle the strokes with the body held
+        plant.wings.advance(actuation.voltages(a, k * BASE)[0], BASE, 2)
+    probe, wrench = copy.deepcopy(plant.wings), []
+    for k in range(beat):
+        wrench += probe.advance(actuation.voltages(a, (10 * beat + k) * BASE)[0], BASE, 2)[k > 0:]
+    wrench = np.array(wrench)
+    accelerations = np.hstack([wrench[:, :3] / m - [0, 0, G], wrench[:, 3:] / J])
+    velocities = cumulative_trapezoid(accelerations, dx=BASE / 4, axis=0, initial=0)
+    start = -trapezoid(velocities, dx=BASE / 4, axis=0) / (beat * BASE)
+    plant.v, plant.w = tuple(start[:3]), tuple(start[3:])
+    for k in range(10 * beat, 310 * beat):  # 3 s
+        plant.step(a, actuation.voltages(a, k * BASE)[0], BASE)
+    assert np.linalg.norm(np.subtract(plant.r, (0, 0, 0.1))) < 1e-4
+    assert 2 * math.degrees(math.asin(min(1.0, np.linalg.norm(plant.q[1:])))) < 0.01
+
+
+@pytest.fixture(scope="module")
+def hovering():
+    """Each robot's flapping hover scenario flown in process to 4 s: {robot: states}."""
+    return {robot: InProcessRig(SCENARIOS[f"{name}-flapping"].parameters()).fly(4.0)
+            for robot, name in (("robobee", "robobee-hover"), ("beeplus", "beeplus-hover"))}
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_the_closed_loop_flapping_hover_holds_position(robot, hovering):
+    r = hovering[robot][round(3.5 / BASE):, 0:3]
+    assert np.abs(r - (0.0, 0.0, 0.10)).max() < 0.01
+
+
+def pitch_amplitude(states, frequency=100.0, window=(2.5, 4.0)):
+    k = slice(round(window[0] / BASE), round(window[1] / BASE))
+    q = states[k, 6:10]
+    pitch = np.degrees(np.arcsin(np.clip(2 * (q[:, 0] * q[:, 2] - q[:, 3] * q[:, 1]), -1, 1)))
+    return amplitude_at(np.arange(len(pitch)) * BASE, pitch, frequency)
+
+
+def test_robobee_pitches_at_the_wingbeat_and_symmetric_bee_plus_does_not(hovering):
+    robobee_amplitude, bee_amplitude = pitch_amplitude(hovering["robobee"]), pitch_amplitude(hovering["beeplus"])
+    assert 0.1 < robobee_amplitude < 5.0                          # degrees, at 100 Hz
+    assert pitch_amplitude(hovering["robobee"], 37.0) < 0.1 * robobee_amplitude   # a line, not broadband
+    assert bee_amplitude < robobee_amplitude / 5
+
+
+@pytest.mark.parametrize("name", ["robobee-hover", "beeplus-hover", "beeplus-altitude"])
+def test_halving_the_internal_step_changes_an_airborne_flight_by_less_than_the_tolerance(name):
+    """The tolerance of tools/scenarios.py: 1 um in position and 1e-5 in the quaternion over 2 s.
+    The flights branch at 2.5 s, airborne: the table's contacts are resolved to an internal step."""
+    rig = InProcessRig(SCENARIOS[f"{name}-flapping"].parameters())
+    rig.fly(2.5)
+    fine = copy.deepcopy(rig)
+    fine.plant.dt_internal = FLAPPING_STEP / 2
+    coarse, finer = rig.fly(2.0), fine.fly(2.0)
+    assert coarse[:, 2].min() > 0.01                              # airborne throughout
+    assert np.abs(coarse[:, 0:3] - finer[:, 0:3]).max() < 1e-6
+    assert np.abs(coarse[:, 6:10] - finer[:, 6:10]).max() < 1e-5
+
+
+@pytest.mark.parametrize("scenario", ["robobee-hover-flapping", "beeplus-altitude-flapping", "beeplus-hover-flapping"])
+def test_the_flapping_scenarios_stay_within_the_paper_bounds(scenario, build_dir, tmp_path):
+    summary, out = run(scenario, out=tmp_path, build_dir=build_dir)
+    assert (out / "wingbeats.png").stat().st_size > 0
+    assert summary["wingbeat_pitch_amplitude_deg"] is not None
+    if scenario == "beeplus-altitude-flapping":                  # Fig. 6: attitude held, drifts out of the box
+        assert summary["status"] == "safety_cutoff" and summary["end_time"] > 3.0
+        assert summary["max_roll_deg"] < 10 and summary["max_pitch_deg"] < 10
+    else:                                                        # Fig. 4 (and better than Fig. 7)
+        assert summary["status"] == "completed"
+        assert summary["max_horizontal_error_m"] < 0.07 and summary["max_altitude_error_m"] < 0.06

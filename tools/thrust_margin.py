@@ -1,0 +1,94 @@
+"""`fwmav thrust-margin`: the paper's hypothesis for the failed Bee+ position flight, put to the rig.
+
+The paper suspects that Bee+ lost its position flight to actuator saturation, from too
+little thrust. This repeats `beeplus-hover` (four FMUs, our master) with each unimorph's
+largest amplitude set so that the maximum lift is a given multiple of the weight: at level 0
+the lift is k_f (v1 + v2 + v3 + v4), so a_max_i = margin x the hover amplitude m g / (4 k_f).
+Each margin is flown with both of the driver's saturation modes (plain clipping, as a simple
+driver does, and keeping the torques first). Each flight reports how long it lasted, how
+much of its airborne time the actuation was saturated, and how it ended; table.csv,
+summary.json and figure.png go to the result folder.
+"""
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from components.actuation import SATURATE_CLIP, SATURATE_KEEP_TORQUE
+from components.plant import G
+
+from .run import run
+from .scenarios import SCENARIOS
+
+MARGINS = (1.02, 1.05, 1.1, 1.15, 1.2, 1.3, 1.5, 2.0)     # maximum lift / weight
+SCENARIO = "beeplus-hover"
+MODES = {SATURATE_CLIP: "clip", SATURATE_KEEP_TORQUE: "keep torque"}
+
+
+def overrides_for(margin, parameters):
+    """--set values that make the maximum lift `margin` weights (level-0 Bee+)."""
+    hover = parameters["plant"]["m"] * G / (4 * parameters["actuation"]["M_nom11"])
+    return {f"actuation.a_max{i}": margin * hover for i in (1, 2, 3, 4)}
+
+
+def experiment(out, margins=MARGINS, build_dir="build"):
+    """Fly every margin; write the table, summary and figure into `out`; return the rows."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    parameters = SCENARIOS[SCENARIO].parameters()
+    rows = []
+    for mode, margin in ((mode, margin) for mode in MODES for margin in margins):
+        summary, _ = run(SCENARIO, out=out / f"{MODES[mode].replace(' ', '-')}-{margin:g}", build_dir=build_dir,
+                         overrides={**overrides_for(margin, parameters), "actuation.saturation_mode": mode})
+        rows.append({"saturation": MODES[mode], "margin": margin, "status": summary["status"],
+                     "end_time_s": summary["end_time"],
+                     "airborne_time_s": summary["airborne_time_s"],
+                     "saturated_fraction": summary["saturated_fraction"],
+                     "max_horizontal_error_m": summary["max_horizontal_error_m"],
+                     "max_altitude_error_m": summary["max_altitude_error_m"],
+                     "max_pitch_deg": summary["max_pitch_deg"], "reason": summary["reason"]})
+        print(f"{MODES[mode]:<11} margin {margin:5.2f}: {summary['status']:<14} {summary['end_time']:6.3f} s, airborne "
+              f"{summary['airborne_time_s']:6.3f} s, saturated {_percent(summary['saturated_fraction'])}, "
+              f"horizontal error {_mm(summary['max_horizontal_error_m'])}; {summary['reason']}")
+    with open(out / "table.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    (out / "summary.json").write_text(json.dumps({"scenario": SCENARIO, "flights": rows}, indent=2) + "\n")
+    _plot(rows, out / "figure.png")
+    return rows
+
+
+def _percent(x):
+    return "   -" if x is None else f"{100 * x:5.1f} %"
+
+
+def _mm(x):
+    return "-" if x is None else f"{1000 * x:.1f} mm"
+
+
+def _plot(rows, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    for colour, mode in zip(("C0", "C1"), MODES.values()):
+        series = [r for r in rows if r["saturation"] == mode]
+        margins = np.array([r["margin"] for r in series])
+        completed = np.array([r["status"] == "completed" for r in series])
+        airborne = np.array([r["airborne_time_s"] for r in series])
+        top.plot(margins, airborne, "-", color=colour, lw=1, label=mode)
+        top.plot(margins[~completed], airborne[~completed], "rx", ms=8)
+        saturated = [np.nan if r["saturated_fraction"] is None else 100 * r["saturated_fraction"] for r in series]
+        bottom.plot(margins, saturated, "o-", color=colour, lw=1, label=mode)
+    top.set_ylabel("airborne time (s)")
+    top.set_title("red x: the flight ended early (safety cut-off or error)", fontsize=9)
+    top.legend(fontsize=8)
+    bottom.set_ylabel("saturated (% of airborne time)")
+    bottom.set_xlabel("maximum lift / weight")
+    fig.suptitle(f"{SCENARIO}: thrust margin against flight time and saturation (level 0)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
