@@ -67,7 +67,7 @@ def test_lift_pulses_twice_per_wingbeat_and_averages_to_the_weight_at_the_nomina
 def test_wingbeat_averaged_thrust_agrees_with_the_level_0_map_near_hover(robot):
     p = flapping(ROBOTS[robot])
     actuation = Actuation(p["actuation"])
-    M = np.array(p["actuation"]["M_nom11"] and actuation.M_nom)
+    M = np.array(actuation.M_nom)
     for thrust in (0.95, 1.0, 1.05):        # weights
         a = np.array(actuation.M_inv) @ [thrust * p["plant"]["m"] * G, 0, 0, 0]
         assert mean_wrench(p, a)[0] == pytest.approx((M @ a)[0], rel=0.10)

@@ -35,7 +35,8 @@ from tools.ssp import open_system, repack
 
 PLANT_STATES = [f"plant.{n}" for n in ("r1", "r2", "r3", "v1", "v2", "v3", "q0", "q1", "q2", "q3", "w1", "w2", "w3")]
 TOLERANCE = 1e-9
-FLIGHT_S = {"robobee-hover": 2.5, "beeplus-altitude": 1.5, "beeplus-hover": 1.5}    # lift-off included
+FLIGHT_S = {"robobee-hover": 2.5, "beeplus-altitude": 1.5, "beeplus-hover": 1.5,    # lift-off included
+            "robobee-hover-flapping": 2.5}
 
 
 def largest_state_difference(folder_a, folder_b):

@@ -62,7 +62,7 @@ def sweeps(actuation, m):
     result = {}
     for j, axis in enumerate(AXES):
         d = M_inv[:, j]
-        with np.errstate(divide="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore"):
             bounds = np.sort(np.stack([(lo - hover) / d, (hi - hover) / d]), axis=0)
         s_lo, s_hi = np.max(bounds[0][d != 0]), np.min(bounds[1][d != 0])
         if axis == "f":
