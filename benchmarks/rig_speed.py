@@ -25,6 +25,7 @@ from tools.run import build_all, run
 from tools.scenarios import SCENARIOS
 from tools.ssp import open_system
 
+
 def fly_through_fmus(archive, stop_time):
     with tempfile.TemporaryDirectory() as workdir:
         system = open_system(archive, workdir)

@@ -148,14 +148,14 @@ class Controller:
             self.wrench = (0.0, 0.0, 0.0, 0.0)
             return self.wrench
         e = (r[0] - rd[0], r[1] - rd[1], r[2] - rd[2])
-        Kp, Kd, Ki, I, m = self.Kp, self.Kd, self.Ki, self.integral, self.m
+        Kp, Kd, Ki, integral, m = self.Kp, self.Kd, self.Ki, self.integral, self.m
         if r[2] > self.airborne_altitude:
             limit, T = self.integral_limit, self.T
             for i in (0, 1, 2):
                 if Ki[i] > 0.0:
                     bound = limit / Ki[i]
-                    I[i] = min(max(I[i] + e[i] * T, -bound), bound)
-        fa = [-Kp[i] * e[i] - Kd[i] * (v[i] - vd[i]) - Ki[i] * I[i] + m * ad[i] for i in (0, 1, 2)]
+                    integral[i] = min(max(integral[i] + e[i] * T, -bound), bound)
+        fa = [-Kp[i] * e[i] - Kd[i] * (v[i] - vd[i]) - Ki[i] * integral[i] + m * ad[i] for i in (0, 1, 2)]
         fa[2] += m * G
         if not self.lateral:
             fa[0] = fa[1] = 0.0

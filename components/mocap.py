@@ -19,7 +19,9 @@ PARAMETERS = (
     Parameter("sigma_a", "rad", "attitude noise, standard deviation of the rotation per body axis", minimum=0.0),
     Parameter("latency", "1", "delay of a frame, in whole frames", minimum=0, maximum=100, integer=True),
     Parameter("dropout_probability", "1", "probability that a frame is missed", minimum=0.0, maximum=1.0),
-    Parameter("seed", "1", "seed of the noise generator", minimum=0, integer=True),
+    Parameter("seed", "1", "seed of the noise generator (its low 31 bits)", minimum=0, integer=True),
+    Parameter("seed_high", "1", "high part of the seed: the generator's seed is seed + 2^31 seed_high",
+              minimum=0, integer=True),
     Parameter("lambda", "rad/s", "bandwidth of the low-pass derivative filter", positive=True),
     Parameter("period", "s", "frame period", positive=True),
 )
@@ -64,7 +66,7 @@ class MotionCapture:
         p = check(PARAMETERS, params)
         self.sigma_r, self.sigma_a = p["sigma_r"], p["sigma_a"]
         self.dropout_probability = p["dropout_probability"]
-        self.rng = np.random.Generator(np.random.PCG64(p["seed"]))
+        self.rng = np.random.Generator(np.random.PCG64(p["seed"] + 2 ** 31 * p["seed_high"]))
         self.delay_line = deque(maxlen=p["latency"] + 1)
         self.position_filter = DerivativeFilter(p["lambda"], p["period"])
         self.attitude_filter = DerivativeFilter(p["lambda"], p["period"])

@@ -7,6 +7,8 @@ with a message that names the parameter and the value.
 from dataclasses import dataclass
 from math import isfinite
 
+FMI_INTEGER_MIN, FMI_INTEGER_MAX = -2 ** 31, 2 ** 31 - 1     # fmi2Integer is a C int
+
 # Every unit the rig uses -> exponents of the SI base units (FMI 2.0 and SSP BaseUnit attributes).
 BASE_UNITS = {
     "1": {}, "s": {"s": 1}, "Hz": {"s": -1}, "m": {"m": 1}, "m/s": {"m": 1, "s": -1},
@@ -30,11 +32,14 @@ class Parameter:
 
     def check(self, value):
         """Raise ValueError unless `value` is admissible for this parameter."""
+        if not isfinite(value):
+            raise ValueError(f"parameter {self.name} = {value!r} must be finite")
         if self.integer:
             if isinstance(value, bool) or int(value) != value:
                 raise ValueError(f"parameter {self.name} = {value!r} must be an integer")
-        elif not isfinite(value):
-            raise ValueError(f"parameter {self.name} = {value!r} must be finite")
+            if not FMI_INTEGER_MIN <= value <= FMI_INTEGER_MAX:
+                raise ValueError(f"parameter {self.name} = {value!r} is outside an FMI Integer's range "
+                                 f"[{FMI_INTEGER_MIN}, {FMI_INTEGER_MAX}]")
         if self.positive and not value > 0:
             raise ValueError(f"parameter {self.name} = {value!r} must be > 0 ({self.unit})")
         if self.minimum is not None and value < self.minimum:

@@ -14,7 +14,7 @@ import numpy as np
 from scipy.special import j1, jv
 
 from .parameters import matrix, matrix_values
-from .plant import G, WING_FLAPPING
+from .plant import WING_FLAPPING, G
 
 
 def _gains(m, J, attitude_bandwidth, attitude_damping, position_bandwidth, position_damping):
@@ -63,7 +63,7 @@ FLIGHT = {
 MOCAP = {
     "sigma_r": 1e-4, "sigma_a": radians(0.3),       # Vicon accuracy
     "latency": 1,                                   # one frame (2 ms); Vicon reports 2 to 5 ms
-    "dropout_probability": 0.0, "seed": 1,
+    "dropout_probability": 0.0, "seed": 1, "seed_high": 0,
     "lambda": 125.0,                                # estimate: trades noise for lag
     "period": 0.002,                                # 500 Hz, the paper's Vicon rate
 }

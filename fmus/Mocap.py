@@ -1,9 +1,9 @@
 """Mocap FMU: 500 Hz motion capture with latency, noise and the EQ15 velocity filter (components.mocap)."""
+from fwmav_slave import Fmi2Slave, SampleClock
 from pythonfmu import Fmi2Variability
 
 from components import mocap
 from components.robots import robobee
-from fwmav_slave import Fmi2Slave, SampleClock
 
 AXES = (1, 2, 3)
 

@@ -19,13 +19,18 @@ supplies a subclass of pythonfmu's under that name. It adds what pythonfmu 0.7.0
   and every later doStep returns fmi2Discard with the same message. A failing step logs why
   at fmi2Error and returns fmi2Discard.
 """
+import ctypes
+import os
+import sys
 from math import ceil
+from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement
 
-from components.parameters import BASE_UNITS
-from pythonfmu import Fmi2Slave as PythonFmuSlave
 from pythonfmu import Fmi2Causality, Fmi2Variability, Integer, Real
+from pythonfmu import Fmi2Slave as PythonFmuSlave
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+from components.parameters import BASE_UNITS
 
 
 class RealWithUnit(Real):
@@ -41,20 +46,51 @@ class RealWithUnit(Real):
         return node
 
 
+def _release_pythonfmu_interpreter_state(resources, model_identifier):
+    """Work around a use-after-free at exit in pythonfmu 0.7.0's binary (docs/fmi.md).
+
+    It keeps a static `shared_ptr<PyState>` and resets it again in finalizePythonInterpreter, its
+    `__attribute__((destructor))`. A library still loaded at exit() (the first pythonfmu FMU in a
+    process always is: its STB_GNU_UNIQUE symbols make it NODELETE) runs the static destructor
+    first, then that reset on the freed block: now and then "corrupted double-linked list". When
+    the host started Python (non-empty sys.orig_argv) PyState owns nothing, so drop it now
+    through the same exported function; when pythonfmu started Python (a C++ host such as the
+    ecos command line: Py_Initialize leaves orig_argv empty) it owns the interpreter: leave it."""
+    if not sys.platform.startswith("linux") or not resources or not sys.orig_argv:
+        return
+    library = Path(resources).parent / "binaries" / "linux64" / f"{model_identifier}.so"
+    try:    # RTLD_NOLOAD: only the copy the host has loaded; none while `pythonfmu build` runs
+        handle = ctypes.CDLL(str(library), mode=os.RTLD_NOW | os.RTLD_NOLOAD)
+    except OSError:
+        return
+    try:
+        reset = getattr(handle, "finalizePythonInterpreter", None)
+        if reset is not None:
+            reset.restype = None
+            reset()
+    finally:
+        from _ctypes import dlclose
+        dlclose(handle._handle)     # give back the reference RTLD_NOLOAD took
+
+
 class Fmi2Slave(PythonFmuSlave):
     """Base of the wrappers. A subclass declares its variables in __init__ and implements
     `start(parameters)` (build the component) and `step(t, h)` (advance it, write outputs)."""
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        _release_pythonfmu_interpreter_state(self.resources, self.modelName)
         self.values = []
         self.declared = ()
         self.output_slices = []
+        self.real_vrs, self.integer_vrs = set(), set()
+        self.refusal = None
 
     # -- declaring variables -------------------------------------------------------------
     def _add(self, variable, value):
         vr = len(self.values)
         self.values.append(value)
+        (self.integer_vrs if isinstance(variable, Integer) else self.real_vrs).add(vr)
         variable.getter = lambda: self.values[vr]
         variable.setter = lambda x: self.values.__setitem__(vr, x)
         self.register_variable(variable)
@@ -96,16 +132,34 @@ class Fmi2Slave(PythonFmuSlave):
         return [values[vr] for vr in vrs]
 
     def set_real(self, vrs, values):
+        if not self.real_vrs.issuperset(vrs):
+            return self.refuse_type(vrs, "fmi2SetReal", self.real_vrs)
         own = self.values
         for vr, x in zip(vrs, values):
             own[vr] = x
 
     get_integer = get_real
-    set_integer = set_real
+
+    def set_integer(self, vrs, values):
+        if not self.integer_vrs.issuperset(vrs):
+            return self.refuse_type(vrs, "fmi2SetInteger", self.integer_vrs)
+        own = self.values
+        for vr, x in zip(vrs, values):
+            own[vr] = int(x)
+
+    def refuse_type(self, vrs, call, accepted):
+        """A value of the wrong type is not stored: the FMU logs it and refuses to initialise or step."""
+        vr = next(vr for vr in vrs if vr not in accepted)
+        variable = self.vars[vr] if vr in self.vars else None
+        what = f"{variable.name} (an {type(variable).__name__.replace('WithUnit', '')})" if variable else "no variable"
+        self.refusal = f"{self.instance_name}: {call} on value reference {vr}, which is {what}"
+        self.log(self.refusal, Fmi2Status.error)
 
     def exit_initialization_mode(self):
         parameters = {p.name: self.values[self.parameter_vr[p.name]] for p in self.declared}
-        self.refusal = None
+        if self.refusal:
+            self.fail(self.refusal)
+            return
         try:
             self.start(parameters)
         except Exception as error:
@@ -130,8 +184,8 @@ class Fmi2Slave(PythonFmuSlave):
         return True
 
     # -- model description ----------------------------------------------------------------
-    def to_xml(self, model_options=dict()):
-        root = super().to_xml(model_options)
+    def to_xml(self, model_options=None):
+        root = super().to_xml(model_options or {})
         units = Element("UnitDefinitions")
         for unit in sorted({v.unit for v in self.vars.values() if isinstance(v, RealWithUnit)}):
             node = SubElement(units, "Unit", name=unit)

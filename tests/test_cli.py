@@ -8,7 +8,7 @@ import pytest
 
 from components.robots import bee_plus
 from tools.cli import main
-from tools.run import EXIT_CODES
+from tools.run import EXIT_CODES, RunError
 from tools.ssp import read_parameter_set
 
 
@@ -62,16 +62,23 @@ def test_connection_to_a_variable_that_does_not_exist(capsys, build_dir, tmp_pat
     assert "mocap has no variable 'r9'" in err
 
 
-def test_parameter_out_of_range_names_it_and_marks_the_summary(capsys, build_dir, tmp_path):
-    err = fails(capsys, "run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path),
+def test_parameter_out_of_range_is_named_before_time_0_and_nothing_is_written(capsys, build_dir, tmp_path):
+    err = fails(capsys, "run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path / "out"),
                 "--set", "controller.Kd3=-1")
-    assert "controller: refused initialisation: parameter Kd3 = -1.0 must be >= 0.0" in err
-    summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["status"] == "error" and "Kd3" in summary["reason"]
+    assert "robobee-hover.ssp: controller: parameter Kd3 = -1.0 must be >= 0.0" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_component_that_refuses_its_parameters_is_named(capsys, build_dir, tmp_path):
+    """Each value in range, but the controller's cross-check fails: its FMU refuses initialisation."""
+    err = fails(capsys, "run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path / "out"),
+                "--set", "controller.t_land=2")
+    assert "controller: refused initialisation: " in err and "t_land" in err
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_unknown_parameter_and_component(capsys, build_dir, tmp_path):
-    assert "component plant has no variable 'mass'" in fails(
+    assert "component plant has no parameter 'mass'" in fails(
         capsys, "run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path), "--set", "plant.mass=1")
     assert "no component 'wing'" in fails(
         capsys, "run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path), "--set", "wing.m=1")
@@ -83,9 +90,10 @@ def test_step_size_that_is_not_a_multiple_of_the_base_step(capsys, build_dir, tm
     assert "step size 0.0005 s is not a multiple of the base step 0.0003 s" in err
 
 
-def test_debug_shows_the_traceback(build_dir, tmp_path):
-    with pytest.raises(Exception):
-        main(["--debug", "run", "robobee-hovr"])
+@pytest.mark.parametrize("argv", [["--debug", "run", "robobee-hovr"], ["run", "robobee-hovr", "--debug"]])
+def test_debug_shows_the_traceback_before_or_after_the_command(argv):
+    with pytest.raises(RunError, match="unknown scenario 'robobee-hovr'"):
+        main(argv)
 
 
 def test_build_writes_the_fmus_and_archives(tmp_path, capsys):

@@ -82,7 +82,7 @@ def test_integral_does_not_wind_up_on_the_table_and_is_clamped_in_the_air():
     for k in range(4000):                                           # 2 s on the table, below the reference
         c.update(2.0 + k * c.T, ZERO, ZERO, quat.IDENTITY, ZERO)
     assert c.integral == [0.0, 0.0, 0.0]
-    for k in range(40000):                                          # 20 s stuck 5 cm low in the air
+    for _ in range(40000):                                          # 20 s stuck 5 cm low in the air
         c.update(HOVER_T, (0, 0, 0.05), ZERO, quat.IDENTITY, ZERO)
     assert abs(c.Ki[2] * c.integral[2]) == pytest.approx(c.integral_limit, rel=1e-12)
 

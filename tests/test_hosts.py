@@ -8,11 +8,9 @@ must equal that scheme written out over the components, and, given a mocap step 
 base step, ours. The tolerance is the issue's: 1e-9 of each plant state's range.
 """
 import csv
-import json
 import os
 import subprocess
 import tempfile
-
 from contextlib import contextmanager
 
 import numpy as np
@@ -136,7 +134,7 @@ def test_a_refused_parameter_stops_the_run_before_another_host_starts(build_dir,
         err = capsys.readouterr().err.strip()
         assert code == 1 and len(err.splitlines()) == 1
         assert "robobee-hover.ssp: plant: parameter m = -1.0 must be > 0" in err
-        assert json.loads((tmp_path / host / "summary.json").read_text())["status"] == "error"
+        assert not (tmp_path / host).exists()          # refused before time 0: nothing written
 
 
 @pytest.mark.parametrize("host", ["ecos", "libcosim", "container"])

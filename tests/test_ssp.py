@@ -2,8 +2,8 @@
 import zipfile
 
 import pytest
-from lxml import etree
 from fmpy.ssp.ssd import validate_tree
+from lxml import etree
 
 from tools import sspgen
 from tools.scenarios import SCENARIOS, parameter_sets

@@ -17,7 +17,7 @@ import numpy as np
 from components import actuation as actuation_component
 from components.actuation import Actuation
 from components.parameters import matrix_values
-from components.plant import G, WING_FLAPPING, Plant
+from components.plant import WING_FLAPPING, G, Plant
 from components.robots import ROBOTS, with_flapping_wings
 
 from .build import ROOT
@@ -103,7 +103,7 @@ class Calibration:
             lines.append(f"  {name:<5}" + "".join(f"{x:10.3f}" for x in row))
         lines.append("nonlinearity (largest departure from the fitted line / swept range): " +
                      ", ".join(f"{axis} {100 * x:.1f} %" for axis, x in self.nonlinearity().items()))
-        lines.append(f"swept ranges: " + ", ".join(
+        lines.append("swept ranges: " + ", ".join(
             f"{axis} {np.min(self.wrenches[axis][:, j]):.3g}..{np.max(self.wrenches[axis][:, j]):.3g}"
             for j, axis in enumerate(AXES)) + " (N, N m)")
         lines.extend(self._coefficients())
@@ -117,7 +117,9 @@ class Calibration:
         if N[1, 0] == 0.0 and N[0, 1] == 0.0:           # EQ04: a diagonal map
             names = (("k_amp", "N/rad"), ("k_roll", "N m/rad"), ("k_pitch", "N m/rad"), ("k_yaw", "N m"))
             return ["EQ04 coefficients:"] + [pair(n, N[i, i], F[i, i], u) for i, (n, u) in enumerate(names)]
-        k = lambda M, row: np.mean(np.abs(M[row]))
+        def k(M, row):
+            return np.mean(np.abs(M[row]))
+
         lines = ["EQ05 coefficients (row means of |M|):", pair("k_f", k(N, 0), k(F, 0), "N/V")]
         for row, name in ((1, "d1"), (2, "d2")):
             lines.append(pair(name, k(N, row) / k(N, 0), k(F, row) / k(F, 0), "m (with k_f)"))

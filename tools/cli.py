@@ -6,24 +6,33 @@ import sys
 from components.robots import ROBOTS
 
 from .calibrate import main as calibrate_main
-from .compare import compare
+from .compare import main as compare_main
 from .environment import environment_lines
 from .hosts import HOSTS
+from .interrupt import EXIT_CODES as SIGNAL_EXIT_CODES
 from .master import MasterError
-from .run import EXIT_CODES, OUTPUTS, RunError, build_all, parse_overrides, run
+from .resultfolder import FolderError
+from .run import OUTPUTS, RunError, build_all, exit_code, parse_overrides, run
 from .scenarios import SCENARIOS
-from .thrust_margin import MARGINS, experiment
 from .ssp import SspError
+from .thrust_margin import MARGINS, experiment
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="fwmav", description=__doc__)
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
+    # --debug also after the command (`fwmav run X --debug`); SUPPRESS keeps the one given before it
+    debug = argparse.ArgumentParser(add_help=False)
+    debug.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show tracebacks")
     commands = parser.add_subparsers(dest="command", required=True)
-    build = commands.add_parser("build", help="build the four FMUs and one .ssp archive per scenario")
+
+    def command(name, help):
+        return commands.add_parser(name, help=help, parents=[debug])
+
+    build = command("build", "build the four FMUs and one .ssp archive per scenario")
     build.add_argument("--out", default="build", help="output folder (default build/)")
-    commands.add_parser("list", help="list the scenarios")
-    go = commands.add_parser("run", help="run a scenario or an .ssp archive")
+    command("list", "list the scenarios")
+    go = command("run", "run a scenario or an .ssp archive")
     go.add_argument("target", metavar="SCENARIO|PATH.ssp")
     go.add_argument("--stop-time", type=float, help="s (default: the scenario's)")
     go.add_argument("--out", help="result folder (default results/<scenario>/)")
@@ -34,21 +43,23 @@ def main(argv=None):
     go.add_argument("--host", default="fmpy", choices=HOSTS,
                     help="the co-simulation engine (default fmpy: our master; container: the rig as one "
                          "fmu-manipulation-toolbox FMU in fmpy.simulate_fmu)")
-    cmp = commands.add_parser("compare", help="largest difference per variable between two result folders")
+    cmp = command("compare", "largest difference per variable between two result folders")
     cmp.add_argument("folders", nargs=2, metavar="DIR")
     cmp.add_argument("--tolerance", type=float, default=1e-9,
                      help="largest difference allowed, relative to the variable's range in the first (default 1e-9)")
     cmp.add_argument("--show", type=int, default=10, help="how many variables to list (default 10)")
-    cal = commands.add_parser("calibrate", help="the force sensor: fit the actuation map to the flapping wings")
+    cmp.add_argument("--common-times", action="store_true",
+                     help="compare only the instants both folders have (default: different instants fail)")
+    cal = command("calibrate", "the force sensor: fit the actuation map to the flapping wings")
     cal.add_argument("robot", choices=ROBOTS)
     cal.add_argument("--out", help="result folder (default results/calibrate-<robot>/)")
     cal.add_argument("--set", action="append", metavar="component.param=value", help="override a parameter")
-    margin = commands.add_parser("thrust-margin", help="beeplus-hover over a range of maximum lift / weight")
+    margin = command("thrust-margin", "beeplus-hover over a range of maximum lift / weight")
     margin.add_argument("--margins", type=float, nargs="+", default=list(MARGINS), help="maximum lift / weight")
     margin.add_argument("--out", default="results/thrust-margin", help="result folder (default results/thrust-margin/)")
     margin.add_argument("--build", default="build", help="where the FMUs and archives are built (default build/)")
     margin.add_argument("--flapping", action="store_true", help="fly beeplus-hover-flapping (level 1) instead")
-    commands.add_parser("env", help="environment lines that let a non-Python host (the ecos CLI) load the FMUs")
+    command("env", "environment lines that let a non-Python host (the ecos CLI) load the FMUs")
     args = parser.parse_args(argv)
     try:
         if args.command == "build":
@@ -60,16 +71,8 @@ def main(argv=None):
             for s in SCENARIOS.values():
                 print(f"{s.name:<{width}}  {s.summary}")
         elif args.command == "compare":
-            report, rows = compare(*args.folders)
-            worst = report[0] if report else ("-", 0.0, 0.0)
-            print(f"{len(report)} variables over {rows} common instants; largest differences "
-                  f"(absolute, relative to the range in {args.folders[0]}):")
-            for name, absolute, relative in report[:args.show]:
-                print(f"  {name:<28} {absolute:12.4g} {relative:12.4g}")
-            if worst[2] > args.tolerance:
-                print(f"fwmav: {worst[0]} differs by {worst[2]:.3g} of its range, above {args.tolerance:g}",
-                      file=sys.stderr)
-                return 1
+            return compare_main(*args.folders, tolerance=args.tolerance, show=args.show,
+                                common_times=args.common_times)
         elif args.command == "calibrate":
             calibrate_main(args.robot, args.out or f"results/calibrate-{args.robot}", parse_overrides(args.set))
         elif args.command == "thrust-margin":
@@ -87,9 +90,14 @@ def main(argv=None):
             print(f"results in {out}/ ({', '.join(OUTPUTS)})")
             if summary["status"] != "completed":
                 print(f"fwmav: {summary['status']}: {summary['reason']}", file=sys.stderr)
-            return EXIT_CODES[summary["status"]]
+            return exit_code(summary)
         return 0
-    except (RunError, MasterError, SspError, FileNotFoundError, ValueError) as error:
+    except KeyboardInterrupt:
+        if args.debug:
+            raise
+        print("fwmav: interrupted (Ctrl-C) before the flight began: nothing was recorded", file=sys.stderr)
+        return SIGNAL_EXIT_CODES["SIGINT"]
+    except (RunError, MasterError, SspError, FolderError, FileNotFoundError, ValueError) as error:
         if args.debug:
             raise
         print(f"fwmav: error: {error}", file=sys.stderr)

@@ -15,10 +15,9 @@ import shutil
 import time
 from pathlib import Path
 
-import numpy as np
-
 from .hosts import _Run, base_step_of, output_columns
-from .master import STATUS_COMPLETED, STATUS_ERROR, STATUS_SAFETY_CUTOFF, MasterError, Result
+from .master import MasterError
+from .recording import STATUS_COMPLETED, STATUS_ERROR, STATUS_SAFETY_CUTOFF
 
 
 def describe(system, step_size, overrides=None):
@@ -65,28 +64,38 @@ def build_container(system, target, overrides=None):
     return target
 
 
-def run_container(system, workdir, stop_time, stop_signals=(), progress=None, overrides=None):
+def run_container(system, workdir, stop_time, stop_signals=(), progress=None, overrides=None, recorder=None,
+                  stop_request=None):
     """Build the container of the system and run it with fmpy.simulate_fmu."""
     from fmpy import simulate_fmu
     from fmpy.fmi1 import FMICallException
 
-    run = _Run(system, stop_time, stop_signals)
+    run = _Run(system, stop_time, stop_signals, recorder, stop_request)
     container = build_container(system, Path(workdir) / "rig.fmu", overrides)
     names = [".".join(c) for c in run.columns]
     seen = {}
 
-    def step_finished(t, recorder):
+    def step_finished(t, fmpy_rows):
+        """Hand fmpy's new rows to our recorder, keeping only its last one (fmpy keeps them all)."""
         if "order" not in seen:
-            recorded = [c[0] for c in recorder.cols]
+            recorded = [c[0] for c in fmpy_rows.cols]
             seen["order"] = [recorded.index(n) for n in ["time"] + names]
-            seen["recorder"] = recorder
-        row = recorder.rows[-1]
-        values = [row[i] for i in seen["order"][1:]]
-        if run.non_finite(values):
-            seen["stop"] = (STATUS_ERROR, f"container: {run.non_finite(values)} at t = {t:.4f} s: "
-                                          f"the flight cannot go on (NaN: an FMU failed)")
-        elif any(values[i] != 0.0 for i in run.stops):
-            seen["stop"] = (STATUS_SAFETY_CUTOFF, ", ".join(stop_signals) + f" at t = {t:.4f} s")
+            new = fmpy_rows.rows
+        else:
+            new = fmpy_rows.rows[1:]
+        for row in new:
+            values = [row[i] for i in seen["order"]]
+            run.recorder.append(values)
+            seen["end"] = float(values[0])
+            values = values[1:]
+            if run.non_finite(values):
+                seen["stop"] = (STATUS_ERROR, f"container: {run.non_finite(values)} at t = {t:.4f} s: "
+                                              f"the flight cannot go on (NaN: an FMU failed)")
+            elif any(values[i] != 0.0 for i in run.stops):
+                seen["stop"] = (STATUS_SAFETY_CUTOFF, ", ".join(stop_signals) + f" at t = {t:.4f} s")
+        del fmpy_rows.rows[:-1]
+        if "stop" not in seen and run.interrupted(t):
+            seen["stop"] = run.interrupted(t)
         if progress:
             progress(t / stop_time)
         return "stop" not in seen
@@ -96,11 +105,10 @@ def run_container(system, workdir, stop_time, stop_signals=(), progress=None, ov
         simulate_fmu(str(container), stop_time=stop_time, step_size=run.base, output_interval=run.base,
                      output=names, step_finished=step_finished, set_stop_time=False)
     except FMICallException as error:
-        if "recorder" not in seen:
+        if "order" not in seen:
             raise MasterError(f"container: initialisation failed: {error}") from None
         seen.setdefault("stop", (STATUS_ERROR, f"container: {error} (an embedded FMU failed; "
                                                f"--host fmpy shows its message)"))
     wall = time.perf_counter() - started
     status, reason = seen.get("stop", (STATUS_COMPLETED, "reached the stop time"))
-    data = np.array([[row[i] for i in seen["order"]] for row in seen["recorder"].rows])
-    return Result(status, float(data[-1, 0]), reason, ["time"] + names, data, wall)
+    return run.recorder.finish(status, seen["end"], reason, wall)

@@ -7,16 +7,14 @@ step, so that the result has the columns and rows of tools.master's. Overrides (
 written into the archive's parameter set first (tools.ssp.repack), so every host gets them the
 same way. What the hosts do differently is in docs/hosts.md.
 """
-import math
 import time
-from math import isfinite
 from ctypes import byref, c_double
+from math import isfinite
 
-import numpy as np
 from fmpy import read_model_description
 
-from .master import (NANOSECONDS, STATUS_COMPLETED, STATUS_ERROR, STATUS_SAFETY_CUTOFF, MasterError, Result,
-                     step_sizes_ns)
+from .master import NANOSECONDS, MasterError, schedule
+from .recording import STATUS_COMPLETED, STATUS_ERROR, STATUS_INTERRUPTED, STATUS_SAFETY_CUTOFF, Recorder
 
 HOSTS = ("fmpy", "ecos", "libcosim", "container")
 
@@ -33,17 +31,27 @@ def output_columns(system):
 
 def base_step_of(system):
     """The base step in s: the greatest common divisor of the step sizes, as the master takes it."""
-    return math.gcd(*step_sizes_ns(system).values()) / NANOSECONDS
+    return schedule(system).base
 
 
 class _Run:
     """Steps a host one base step at a time, records, and stops like the master does."""
 
-    def __init__(self, system, stop_time, stop_signals):
+    def __init__(self, system, stop_time, stop_signals, recorder=None, stop_request=None):
         self.columns = output_columns(system)
-        self.base = base_step_of(system)
-        self.n_ticks = int(round(stop_time / self.base))
+        plan = schedule(system)
+        self.base, self.n_ticks = plan.base, plan.ticks(stop_time)
         self.stops = [self.columns.index(tuple(s.split(".", 1))) for s in stop_signals]
+        self.recorder = recorder if recorder is not None else Recorder(keep_rows=None)
+        self.recorder.open(["time"] + [".".join(c) for c in self.columns])
+        self.stop_request = stop_request
+
+    def interrupted(self, t):
+        """(status, reason) if a stop was asked for, else None."""
+        request = self.stop_request
+        if request is not None and request.signal is not None:
+            return STATUS_INTERRUPTED, f"stopped by {request.name} at t = {t:.4f} s"
+        return None
 
     def loop(self, host, step, read, progress=None, initial_row=True):
         """step() -> None or an error text; read() -> the row of outputs. Without initial_row
@@ -51,37 +59,43 @@ class _Run:
 
         A failed FMU makes its outputs NaN (fmus/fwmav_slave.py): a non-finite value ends the
         run with an error naming it, also in a host that ignores doStep's status (ecos)."""
-        rows = [read()] if initial_row else []
-        if rows and self.non_finite(rows[0]):
-            raise MasterError(f"{host}: {self.non_finite(rows[0])} after initialisation: "
-                              f"that component refused its parameters")
+        record, recorded = self.recorder.append, 0
+        if initial_row:
+            row = read()
+            if self.non_finite(row):
+                raise MasterError(f"{host}: {self.non_finite(row)} after initialisation: "
+                                  f"that component refused its parameters")
+            record([0.0, *row])
+            recorded = 1
         status, reason, tick = STATUS_COMPLETED, "reached the stop time", 0
         started = time.perf_counter()
         while tick < self.n_ticks:
-            error = step()
             t = tick * self.base
-            if error and not rows:
+            if self.interrupted(t):
+                status, reason = self.interrupted(t)
+                break
+            error = step()
+            if error and not recorded:
                 raise MasterError(f"{host}: initialisation or the first step failed: {error}")
             if error:
                 status, reason = STATUS_ERROR, f"{host}: step at t = {t:.4f} s failed: {error}"
                 break
             tick += 1
-            rows.append(read())
-            bad = self.non_finite(rows[-1])
+            row = read()
+            record([tick * self.base, *row])
+            recorded += 1
+            bad = self.non_finite(row)
             if bad:
                 status, reason = STATUS_ERROR, (f"{host}: {bad} after the step at t = {t:.4f} s: the flight "
                                                 f"cannot go on (NaN: that FMU failed; --host fmpy shows its message)")
                 break
-            if any(rows[-1][i] != 0.0 for i in self.stops):
+            if any(row[i] != 0.0 for i in self.stops):
                 status = STATUS_SAFETY_CUTOFF
                 reason = ", ".join(".".join(self.columns[i]) for i in self.stops) + f" at t = {tick * self.base:.4f} s"
                 break
             if progress and tick % max(1, self.n_ticks // 100) == 0:
                 progress(tick / self.n_ticks)
-        wall = time.perf_counter() - started
-        first = 0 if initial_row else 1
-        data = np.column_stack((np.arange(first, first + len(rows)) * self.base, np.array(rows)))
-        return Result(status, tick * self.base, reason, ["time"] + [".".join(c) for c in self.columns], data, wall)
+        return self.recorder.finish(status, tick * self.base, reason, time.perf_counter() - started)
 
     def non_finite(self, row):
         """'component.variable is not finite' for the first such value in a row, else None."""
@@ -93,13 +107,13 @@ class _Run:
         return None
 
 
-def run_ecos(archive, system, stop_time, stop_signals=(), progress=None):
+def run_ecos(archive, system, stop_time, stop_signals=(), progress=None, recorder=None, stop_request=None):
     """ecos imports the .ssp and applies the parameter set named at init."""
     try:
         from ecospy import EcosSimulation
     except OSError as error:             # the wheel needs Debian's libtbb12
         raise MasterError(f"ecos cannot load: {error} (Debian: apt-get install libtbb12)") from None
-    run = _Run(system, stop_time, stop_signals)
+    run = _Run(system, stop_time, stop_signals, recorder, stop_request)
     try:
         sim = EcosSimulation(step_size=run.base, ssp_path=str(archive))
     except Exception as error:
@@ -136,14 +150,14 @@ def run_ecos(archive, system, stop_time, stop_signals=(), progress=None):
         sim.free()
 
 
-def run_libcosim(archive, system, stop_time, stop_signals=(), progress=None):
+def run_libcosim(archive, system, stop_time, stop_signals=(), progress=None, recorder=None, stop_request=None):
     """libcosim imports the .ssp and applies its component-level bindings."""
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
 
     log_output_level(CosimLogLevel.ERROR)
-    run = _Run(system, stop_time, stop_signals)
+    run = _Run(system, stop_time, stop_signals, recorder, stop_request)
     try:
         execution = CosimExecution.from_ssp_file(str(archive), step_size=round(run.base * NANOSECONDS))
     except AssertionError:
@@ -152,7 +166,7 @@ def run_libcosim(archive, system, stop_time, stop_signals=(), progress=None):
     execution.add_observer(observer)
     index = {info.name.decode(): info.index for info in execution.slave_infos()}
     references = {}
-    for component, variable in run.columns:
+    for component, _ in run.columns:
         if component not in references:
             references[component] = {v.name.decode(): v.reference for v in execution.slave_variables(index[component])}
     groups = []                           # per component: (slave index, value references), in column order

@@ -22,31 +22,78 @@ from ctypes import byref, c_double, c_uint
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-from fmpy import calloc, extract, free, read_model_description
+from fmpy import calloc, free, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, printLogMessage)
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    printLogMessage,
+)
 from fmpy.logging import addLoggerProxy
 
-STATUS_COMPLETED = "completed"
-STATUS_SAFETY_CUTOFF = "safety_cutoff"
-STATUS_ERROR = "error"
+from components.parameters import FMI_INTEGER_MAX, FMI_INTEGER_MIN
+
+from .recording import STATUS_COMPLETED, STATUS_ERROR, STATUS_INTERRUPTED, STATUS_SAFETY_CUTOFF, Recorder, Result
+from .ssp import SspError, extract_fmu
+
 NANOSECONDS = 1_000_000_000
+MIN_BASE_STEP_NS = 1_000            # 1 us: a finer base step is a typo or a step size that is not a multiple
+MAX_SCHEDULE = 100_000              # base ticks after which the components' steps repeat
 
 
 class MasterError(Exception):
     """The system cannot be set up: the message names the component, variable or parameter."""
 
 
-@dataclass
-class Result:
-    status: str                 # completed, safety_cutoff or error
-    end_time: float             # s, the last recorded instant
-    reason: str
-    columns: list               # "time", then "component.variable"
-    data: np.ndarray            # one row per recorded tick
-    wall_time: float            # s
+@dataclass(frozen=True)
+class Schedule:
+    """The base step and how many base ticks each component's step spans."""
+    base_ns: int
+    decimations: dict           # {component: base ticks per step}
+
+    @property
+    def base(self):
+        return self.base_ns / NANOSECONDS
+
+    def ticks(self, stop_time, what="stop time"):
+        """The number of base ticks in stop_time; a MasterError unless it is a positive whole number."""
+        if not (isinstance(stop_time, (int, float)) and math.isfinite(stop_time) and stop_time > 0):
+            raise MasterError(f"{what} {stop_time!r}: must be a finite number of seconds > 0")
+        stop_ns = round(stop_time * NANOSECONDS)
+        if stop_ns < self.base_ns:
+            raise MasterError(f"{what} {stop_time:g} s is shorter than one base step ({self.base:g} s)")
+        if abs(stop_ns - stop_time * NANOSECONDS) > 1e-3 * self.base_ns or stop_ns % self.base_ns:
+            raise MasterError(f"{what} {stop_time!r} s is not a whole number of base steps ({self.base:g} s)")
+        return stop_ns // self.base_ns
+
+
+def schedule(system, base_step=None):
+    """The Schedule of a SystemSpec: the base step is the greatest common divisor of the step
+    sizes, or `base_step` (s); every step must be a whole number of base steps of at least 1 us."""
+    steps = step_sizes_ns(system)
+    if not steps:
+        raise MasterError("the system has no components")
+    if base_step is None:
+        base = math.gcd(*steps.values())
+        if base < MIN_BASE_STEP_NS:
+            raise MasterError(_no_common_base(steps, base))
+    else:
+        base = _nanoseconds(base_step, "base step")
+        if base < MIN_BASE_STEP_NS:
+            raise MasterError(f"base step {base_step!r} s: must be at least {MIN_BASE_STEP_NS / NANOSECONDS:g} s")
+    for name, step in steps.items():
+        if step % base:
+            raise MasterError(f"component {name}: step size {step / NANOSECONDS!r} s is not a multiple "
+                              f"of the base step {base / NANOSECONDS!r} s")
+    decimations = {name: step // base for name, step in steps.items()}
+    if math.lcm(*decimations.values()) > MAX_SCHEDULE:
+        raise MasterError(f"the step sizes ({', '.join(f'{n} {v / NANOSECONDS!r} s' for n, v in steps.items())}) "
+                          f"repeat only every {math.lcm(*decimations.values())} base steps of {base / NANOSECONDS:g} s "
+                          f"(at most {MAX_SCHEDULE})")
+    return Schedule(base, decimations)
 
 
 class FmuLog:
@@ -82,14 +129,17 @@ class FmuLog:
 class _Fmu:
     """One component: its FMU instance and its fixed-size exchange buffers."""
 
-    def __init__(self, spec, workdir, logger, ticks):
+    def __init__(self, spec, unzipdir, logger, ticks):
         self.name, self.decimation = spec.name, ticks
         self.spec = spec
+        label = spec.fmu_label or str(spec.fmu)
         try:
-            self.description = read_model_description(str(spec.fmu))
-            unzipped = extract(str(spec.fmu), unzipdir=str(Path(workdir) / spec.name))
+            unzipped = str(extract_fmu(spec.fmu, unzipdir, label))
+            self.description = read_model_description(unzipped)     # from the folder: its size was checked
+        except SspError as error:
+            raise MasterError(f"component {spec.name}: {error}") from None
         except Exception as error:
-            raise MasterError(f"component {spec.name}: cannot read FMU {spec.fmu}: {error}") from None
+            raise MasterError(f"component {spec.name}: cannot read FMU {label}: {error}") from None
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.outputs = [v for v in self.description.modelVariables if v.causality == "output" and v.type == "Real"]
         self.slave = FMU2Slave(guid=self.description.guid, unzipDirectory=unzipped,
@@ -105,14 +155,19 @@ class _Fmu:
 
     def set_value(self, name, value, where):
         v = self.variable(name, where)
-        if v.causality not in ("parameter", "input") or v.variability == "constant":
-            raise MasterError(f"{where}: {self.name}.{name} is a {v.causality}, not a parameter")
+        if v.causality != "parameter" or v.variability == "constant":
+            what = "constant" if v.variability == "constant" else v.causality
+            raise MasterError(f"{where}: {self.name}.{name} is {'an' if what[0] in 'aeiou' else 'a'} {what}, "
+                              f"not a parameter: it cannot be set")
         try:
+            if not math.isfinite(float(value)):
+                raise MasterError(f"{where}: {self.name}.{name} = {value!r} is not a finite number")
             if v.type == "Real":
                 self.slave.setReal([v.valueReference], [float(value)])
             elif v.type == "Integer":
-                if float(value) != int(float(value)):
-                    raise MasterError(f"{where}: {self.name}.{name} is an Integer, got {value!r}")
+                if float(value) != int(float(value)) or not FMI_INTEGER_MIN <= int(float(value)) <= FMI_INTEGER_MAX:
+                    raise MasterError(f"{where}: {self.name}.{name} is an Integer "
+                                      f"({FMI_INTEGER_MIN} to {FMI_INTEGER_MAX}), got {value!r}")
                 self.slave.setInteger([v.valueReference], [int(float(value))])
             elif v.type == "Boolean":
                 self.slave.setBoolean([v.valueReference], [bool(value)])
@@ -160,30 +215,32 @@ class Master:
         with a safety cut-off when they become nonzero."""
         self.system, self.workdir = system, workdir
         self.overrides = dict(overrides or {})
-        self.record_every = int(record_every)
-        if self.record_every < 1:
-            raise MasterError(f"record decimation {record_every} must be a positive whole number")
-        steps = step_sizes_ns(system)
-        base = _nanoseconds(base_step, "base step") if base_step else math.gcd(*steps.values())
-        for name, step in steps.items():
-            if step % base:
-                raise MasterError(f"component {name}: step size {step / NANOSECONDS} s is not a multiple "
-                                  f"of the base step {base / NANOSECONDS} s")
-        self.base_ns = base
-        self.decimations = {name: step // base for name, step in steps.items()}
+        if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
+            raise MasterError(f"record decimation {record_every!r} must be a positive whole number")
+        self.record_every = record_every
+        names = [c.name for c in system.components]
+        if len(set(names)) != len(names):
+            raise MasterError(f"component {next(n for n in names if names.count(n) > 1)!r} is declared twice")
+        self.schedule = schedule(system, base_step)
+        self.base_ns, self.decimations = self.schedule.base_ns, self.schedule.decimations
         self.stop_signals = tuple(stop_signals)
 
-    def run(self, stop_time, progress=None):
-        """Run from 0 to stop_time (s). Returns a Result; raises MasterError only before time 0."""
+    def run(self, stop_time, recorder=None, progress=None, stop_request=None) -> Result:
+        """Run from 0 to stop_time (s), recording into `recorder` (by default in memory), until
+        the stop time, a stop signal, a failed FMU or `stop_request.signal`. Returns a Result;
+        raises MasterError only before time 0."""
+        n_ticks = self.schedule.ticks(stop_time)
+        recorder = recorder if recorder is not None else Recorder(keep_rows=None)
         logger = FmuLog()
         fmus = []
         try:
-            for spec in self.system.components:
-                fmus.append(_Fmu(spec, self.workdir, logger, self.decimations[spec.name]))
+            for index, spec in enumerate(self.system.components):    # never a path made of a name
+                fmus.append(_Fmu(spec, Path(self.workdir) / f"fmu{index}", logger, self.decimations[spec.name]))
             by_name = {f.name: f for f in fmus}
             columns, bus_index = self._wire(by_name)
             self._initialize(fmus, by_name, logger)
-            return self._loop(fmus, columns, bus_index, stop_time, logger, progress)
+            recorder.open(columns)
+            return self._loop(fmus, bus_index, n_ticks, logger, recorder, progress, stop_request)
         finally:
             for fmu in fmus:
                 fmu.free()
@@ -244,24 +301,29 @@ class Master:
             if logger.errors(fmu.name):         # our FMUs refuse initialisation by logging an error
                 raise MasterError(logger.errors(fmu.name)[0])
 
-    def _loop(self, fmus, columns, bus_index, stop_time, logger, progress):
+    def _loop(self, fmus, bus_index, n_ticks, logger, recorder, progress, stop_request):
         base = self.base_ns / NANOSECONDS
-        n_ticks = int(round(stop_time * NANOSECONDS)) // self.base_ns
         period = math.lcm(*(f.decimation for f in fmus))
         schedule = [[f for f in fmus if phase % f.decimation == 0] for phase in range(period)]
-        bus = [0.0] * (len(columns) - 1)
+        bus = [0.0] * len(bus_index)
         for fmu in fmus:
             _read_outputs(fmu, bus)
         stops = [bus_index[tuple(s.split(".", 1))] for s in self.stop_signals]
-        rows, times = [], []
+        columns = [f"{c}.{v}" for c, v in bus_index]
         status, reason, tick = STATUS_COMPLETED, "reached the stop time", 0
         every = self.record_every
+        record = recorder.append
+        interrupt = stop_request if stop_request is not None else _NEVER
         started = time.perf_counter()
         report = max(1, n_ticks // 100)
+        recorded = -1
         while tick < n_ticks:
             if tick % every == 0:
-                times.append(tick)
-                rows.append(bus[:])
+                record([tick * base, *bus])
+                recorded = tick
+            if interrupt.signal is not None:
+                status, reason = STATUS_INTERRUPTED, f"stopped by {interrupt.name} at t = {tick * base:.4f} s"
+                break
             t = tick * base
             due = schedule[tick % period]
             failed = None
@@ -284,16 +346,20 @@ class Master:
             tick += 1
             if stops and any(bus[i] != 0.0 for i in stops):
                 status = STATUS_SAFETY_CUTOFF
-                reason = ", ".join(columns[i + 1] for i in stops if bus[i] != 0.0) + f" at t = {tick * base:.4f} s"
+                reason = ", ".join(columns[i] for i in stops if bus[i] != 0.0) + f" at t = {tick * base:.4f} s"
                 break
             if progress and tick % report == 0:
                 progress(tick / n_ticks)
-        if not times or times[-1] != tick:
-            times.append(tick)
-            rows.append(bus[:])
-        wall = time.perf_counter() - started
-        data = np.column_stack((np.array(times) * base, np.array(rows)))
-        return Result(status, tick * base, reason, columns, data, wall)
+        if recorded != tick:
+            record([tick * base, *bus])
+        return recorder.finish(status, tick * base, reason, time.perf_counter() - started)
+
+
+class _Never:
+    signal = None
+
+
+_NEVER = _Never()
 
 
 def _log_message(environment, instance, status, category, message):
@@ -315,12 +381,26 @@ def _read_outputs(fmu, bus):
     bus[fmu.out_start:fmu.out_stop] = fmu.out_values[:]      # [:] converts in C, 5x faster
 
 
+def _no_common_base(steps, gcd):
+    """Why the step sizes share no sane base step, naming the one that breaks it where one does."""
+    for name, step in steps.items():
+        others = math.gcd(*(v for n, v in steps.items() if n != name)) if len(steps) > 1 else 0
+        if others >= MIN_BASE_STEP_NS:
+            return (f"component {name}: step size {step / NANOSECONDS!r} s is not a whole multiple of "
+                    f"the base step {others / NANOSECONDS!r} s of the others")
+    listed = ", ".join(f"{n} {v / NANOSECONDS!r} s" for n, v in steps.items())
+    return (f"the step sizes ({listed}) have no common base step of at least {MIN_BASE_STEP_NS / NANOSECONDS:g} s "
+            f"(their greatest common divisor is {gcd / NANOSECONDS:g} s)")
+
+
 def step_sizes_ns(system):
     """{component: step size in integer nanoseconds}."""
     return {c.name: _nanoseconds(c.step_size, c.name) for c in system.components}
 
 
 def _nanoseconds(seconds, what):
+    if not math.isfinite(float(seconds)):
+        raise MasterError(f"{what}: step size {seconds!r} s is not a finite number")
     ns = round(float(seconds) * NANOSECONDS)
     if ns <= 0 or abs(ns - float(seconds) * NANOSECONDS) > 1e-3 * max(ns, 1):
         raise MasterError(f"{what}: step size {seconds} s is not a whole number of nanoseconds")

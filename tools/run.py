@@ -1,26 +1,32 @@
-"""`fwmav run`: one co-simulation, its result.csv, summary.json, figure.png and wingbeats.png."""
+"""`fwmav run`: one co-simulation, its result.csv, summary.json, figure.png and wingbeats.png.
+
+The run writes into a folder beside its result folder and takes the result folder's place only
+when it has ended (tools.resultfolder); result.csv is written as the flight goes
+(tools.recording); Ctrl-C and SIGTERM end the flight at the next tick as `interrupted`, with
+every file written (tools.interrupt). Every number is checked where it enters, before time 0.
+"""
 import json
 import math
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from components.controller import CUTOFF_REASONS
 from components.robots import robobee
 
 from .build import ROOT, build_fmus
-from .master import STATUS_COMPLETED, STATUS_ERROR, STATUS_SAFETY_CUTOFF, Master, MasterError, Result
+from .interrupt import EXIT_CODES as SIGNAL_EXIT_CODES
+from .interrupt import stop_on_signals
+from .master import Master, MasterError
+from .metrics import STATUS_FELL, STATUS_GROUNDED, FlightFigures, summarize
+from .recording import STATUS_ERROR, STATUS_INTERRUPTED, STATUS_RUNNING, STATUS_SAFETY_CUTOFF, Recorder
+from .resultfolder import ResultFolder
 from .scenarios import SCENARIOS
-from .wingbeat import attitude_deg, oscillation, plot_wingbeats
 from .ssp import COMPONENTS, SspError, open_system, pack_archive, repack
+from .wingbeat import flight_window, oscillation, plot_wingbeats, window_rows
 
 STOP_SIGNALS = ("controller.safety_cutoff",)
-STATUS_FELL = "fell"
-STATUS_GROUNDED = "grounded"
 EXIT_CODES = {"completed": 0, STATUS_ERROR: 1, STATUS_SAFETY_CUTOFF: 3, STATUS_FELL: 4, STATUS_GROUNDED: 5}
-FALL_HEIGHT = 0.01          # m: back on the table from this high, while the reference is as high, is a fall
 SOURCES = [ROOT / "components", ROOT / "fmus", ROOT / "ssp"]
 OUTPUTS = ("result.csv", "summary.json", "figure.png", "wingbeats.png")
 
@@ -62,79 +68,106 @@ def resolve(target, build_dir):
 
 
 def parse_overrides(assignments):
-    """["plant.m=8e-5", ...] -> {"plant.m": 8e-5}."""
+    """["plant.m=8e-5", ...] -> {"plant.m": 8e-5}; every value a finite number."""
     overrides = {}
     for text in assignments or ():
         name, sep, value = text.partition("=")
         if not sep or "." not in name:
             raise RunError(f"--set {text!r}: expected component.parameter=value")
         try:
-            overrides[name.strip()] = float(value)
+            number = float(value)
         except ValueError:
             raise RunError(f"--set {text!r}: {value!r} is not a number") from None
+        if not math.isfinite(number):
+            raise RunError(f"--set {text!r}: {value!r} is not a finite number")
+        overrides[name.strip()] = number
     return overrides
+
+
+def exit_code(summary):
+    """The command's exit code for a run's summary: EXIT_CODES, or 128 + the signal if interrupted."""
+    if summary["status"] == STATUS_INTERRUPTED:
+        return SIGNAL_EXIT_CODES[summary["signal"]]
+    return EXIT_CODES[summary["status"]]
 
 
 def run(target, out=None, stop_time=None, overrides=None, build_dir="build", base_step=None,
         record_every=1, progress=False, host="fmpy"):
-    """Run a scenario or an .ssp in a host; write the result folder; return (summary dict, out folder)."""
-    archive, scenario = resolve(target, build_dir)
-    name = scenario.name if scenario else archive.stem
-    out = Path(out) if out else Path("results") / name
-    out.mkdir(parents=True, exist_ok=True)
-    for stale in OUTPUTS:
-        (out / stale).unlink(missing_ok=True)
-    summary = {"scenario": name, "robot": scenario.robot if scenario else "unknown", "host": host,
-               "status": STATUS_ERROR, "end_time": 0.0, "reason": ""}
-    with tempfile.TemporaryDirectory(prefix="fwmav_") as workdir:
-        try:
-            system = open_system(archive, workdir)
-            stop = stop_time if stop_time is not None else system.stop_time
-            if stop is None or not stop > 0:
-                raise RunError(f"{archive}: no positive stop time (give --stop-time)")
-            bar = _progress_bar if progress else None
-            if host == "fmpy":
-                master = Master(system, workdir, overrides=overrides, base_step=base_step,
-                                record_every=record_every, stop_signals=STOP_SIGNALS)
-                result = master.run(stop, progress=bar)
-            else:
-                result = _run_elsewhere(host, archive, system, workdir, stop, overrides, base_step, record_every, bar)
-        except (SspError, MasterError, RunError) as error:
-            summary["reason"] = str(error)
-            _write_json(out / "summary.json", summary)
-            raise
-    if progress:
-        _progress_bar(1.0, done=True)
-    summary.update(summarize(result))
-    # an archive that binds no frequency flies with the Actuation FMU's default, RoboBee's
-    summary.update(oscillation(result, _parameter(system, "actuation", "frequency", robobee()["actuation"]["frequency"])))
-    if scenario is None:
-        summary["robot"] = _robot_of(system)
-    _write_csv(out / "result.csv", result)
-    _write_json(out / "summary.json", summary)
-    from .figure import plot
-    with np.errstate(over="ignore", invalid="ignore"):      # a diverged flight is drawn as it is
-        plot(result, summary, out / "figure.png")
-        plot_wingbeats(result, summary, summary["wingbeat_hz"], out / "wingbeats.png")
-    return summary, out
+    """Run a scenario or an .ssp in a host; write the result folder; return (summary dict, out folder).
 
-
-def _run_elsewhere(host, archive, system, workdir, stop, overrides, base_step, record_every, bar):
-    """ecos and libcosim read the archive themselves, so overrides go into a copy of it; the
-    container takes them as start values."""
+    Raises RunError, SspError, MasterError or FolderError, naming what is wrong, for a run that
+    cannot start; the result folder is then untouched."""
     from . import hosts
     if host not in hosts.HOSTS:
         raise RunError(f"unknown host {host!r} (hosts: {', '.join(hosts.HOSTS)})")
-    if base_step is not None or record_every != 1:
+    if host != "fmpy" and (base_step is not None or record_every != 1):
         raise RunError(f"--base-step and --record-every are options of the fmpy master, not of {host}")
-    _check_parameters(archive, system, overrides)
+    for option, value in (("--stop-time", stop_time), ("--base-step", base_step)):
+        if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise RunError(f"{option} {value!r}: must be a finite number of seconds > 0")
+    if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
+        raise RunError(f"--record-every {record_every!r}: must be a whole number >= 1")
+    for key, value in (overrides or {}).items():
+        if not (isinstance(value, (int, float)) and math.isfinite(value)):
+            raise RunError(f"--set {key}={value!r}: not a finite number")
+    archive, scenario = resolve(target, build_dir)
+    name = scenario.name if scenario else archive.stem
+    out = Path(out) if out else Path("results") / name
+    summary = {"scenario": name, "robot": scenario.robot if scenario else "unknown", "host": host,
+               "status": STATUS_RUNNING, "signal": None, "end_time": None,
+               "reason": "the run has not finished (if no fwmav process is writing this folder, it was killed)"}
+    with ResultFolder(out, OUTPUTS) as folder, stop_on_signals() as request:
+        _write_json(folder.path / "summary.json", summary)
+        try:
+            system = open_system(archive, folder.work)
+            stop = stop_time if stop_time is not None else system.stop_time
+            if stop is None:
+                raise RunError(f"{archive}: no stop time (give --stop-time)")
+            _check_parameters(archive, system, overrides)
+            figures = FlightFigures()
+            recorder = Recorder(folder.path / "result.csv", [figures])
+            bar = _progress_bar if progress else None
+            if host == "fmpy":
+                master = Master(system, folder.work, overrides=overrides, base_step=base_step,
+                                record_every=record_every, stop_signals=STOP_SIGNALS)
+                result = master.run(stop, recorder, bar, request)
+            else:
+                result = _run_elsewhere(host, archive, system, folder.work, stop, overrides, recorder, request, bar)
+        except (SspError, MasterError, RunError):
+            folder.discard()
+            raise
+        if progress:
+            _progress_bar(result.end_time / stop, done=True)
+        summary.update(summarize(result, figures))
+        if result.status == STATUS_INTERRUPTED:
+            summary["signal"] = request.name
+        # an archive that binds no frequency flies with the Actuation FMU's default, RoboBee's
+        wingbeat_hz = _parameter(system, "actuation", "frequency", robobee()["actuation"]["frequency"])
+        window = flight_window(figures.longest_stretch(), figures.row_interval(), wingbeat_hz)
+        rows = window_rows(result, window, folder.path / "result.csv")
+        summary.update(oscillation(rows, result.columns, wingbeat_hz))
+        if scenario is None:
+            summary["robot"] = _robot_of(system)
+        _write_json(folder.path / "summary.json", summary)
+        from .figure import plot
+        with np.errstate(over="ignore", invalid="ignore"):      # a diverged flight is drawn as it is
+            plot(result, summary, folder.path / "figure.png")
+            plot_wingbeats(rows, result.columns, summary, wingbeat_hz, folder.path / "wingbeats.png")
+        folder.commit()
+    return summary, out
+
+
+def _run_elsewhere(host, archive, system, workdir, stop, overrides, recorder, request, bar):
+    """ecos and libcosim read the archive themselves, so overrides go into a copy of it; the
+    container takes them as start values."""
+    from . import hosts
     if overrides and host != "container":
         archive = repack(archive, Path(workdir) / "with-overrides.ssp", overrides)
     if host == "container":
         from .container import run_container
-        return run_container(system, workdir, stop, STOP_SIGNALS, bar, overrides)
+        return run_container(system, workdir, stop, STOP_SIGNALS, bar, overrides, recorder, request)
     run_host = hosts.run_ecos if host == "ecos" else hosts.run_libcosim
-    return run_host(archive, system, stop, STOP_SIGNALS, bar)
+    return run_host(archive, system, stop, STOP_SIGNALS, bar, recorder, request)
 
 
 def _check_parameters(archive, system, overrides):
@@ -159,65 +192,6 @@ def _check_parameters(archive, system, overrides):
                     raise RunError(f"{archive}: {component.name}: {error}") from None
 
 
-def summarize(result: Result):
-    """The paper's figures over the airborne part of a flight, and the run's status and speed."""
-    col = {name: i for i, name in enumerate(result.columns)}
-    d = result.data
-    reason = result.reason
-    if result.status == STATUS_SAFETY_CUTOFF:
-        code = int(d[-1, col["controller.cutoff_reason"]])
-        reason = f"safety cut-off: {CUTOFF_REASONS.get(code, 'unknown reason')} ({reason})"
-    airborne = d[:, col["plant.airborne"]] > 0.5
-    status = result.status
-    fall = _fall(d, col, airborne)
-    asked_up = np.flatnonzero(d[:, col["controller.rd3"]] > FALL_HEIGHT)
-    if status == STATUS_COMPLETED and fall is not None:
-        status = STATUS_FELL
-        reason = (f"fell onto the table at t = {d[fall, 0]:.3f} s, with the reference "
-                  f"{100 * d[fall, col['controller.rd3']]:.1f} cm above it")
-    elif status == STATUS_COMPLETED and len(asked_up) and not np.any(d[:, col["plant.r3"]] > FALL_HEIGHT):
-        status = STATUS_GROUNDED
-        reason = (f"never rose {100 * FALL_HEIGHT:.0f} cm above the table, though the reference did "
-                  f"from t = {d[asked_up[0], 0]:.3f} s")
-    figures = {"max_horizontal_error_m": None, "max_altitude_error_m": None, "max_roll_deg": None,
-               "max_pitch_deg": None, "saturated_fraction": None}
-    if airborne.any():
-        a = d[airborne]
-        e1 = a[:, col["plant.r1"]] - a[:, col["controller.rd1"]]
-        e2 = a[:, col["plant.r2"]] - a[:, col["controller.rd2"]]
-        # The landing reference ends below the table (land3 < 0) to press the robot onto it;
-        # the error counts against the reference clamped to the table, where the robot can be.
-        e3 = a[:, col["plant.r3"]] - np.maximum(a[:, col["controller.rd3"]], 0.0)
-        roll, pitch = (x[airborne] for x in attitude_deg(result))
-        figures = {
-            "max_horizontal_error_m": float(np.max(np.hypot(e1, e2))),
-            "max_altitude_error_m": float(np.max(np.abs(e3))),
-            "max_roll_deg": float(np.max(np.abs(roll))),
-            "max_pitch_deg": float(np.max(np.abs(pitch))),
-            "saturated_fraction": float(np.mean(a[:, col["actuation.saturated"]] > 0.5)),
-        }
-    return {"status": status, "end_time": result.end_time, "reason": reason,
-            "airborne_time_s": float(np.sum(airborne) * _row_interval(d)),
-            "fell_at_s": None if fall is None else float(d[fall, 0]), **figures,
-            "wall_time_s": result.wall_time,
-            "realtime_factor": result.end_time / result.wall_time if result.wall_time > 0 else math.inf}
-
-
-def _fall(d, col, airborne):
-    """The first row back on the table, once the robot has been FALL_HEIGHT up, while the reference
-    is FALL_HEIGHT above the table; or None. (Hops at take-off, below FALL_HEIGHT, are not falls.)"""
-    up = d[:, col["plant.r3"]] > FALL_HEIGHT
-    if not up.any():
-        return None
-    after = np.arange(len(d)) > np.argmax(up)
-    fallen = np.flatnonzero(after & ~airborne & (d[:, col["controller.rd3"]] > FALL_HEIGHT))
-    return int(fallen[0]) if len(fallen) else None
-
-
-def _row_interval(d):
-    return float(d[1, 0] - d[0, 0]) if len(d) > 1 else 0.0
-
-
 def _parameter(system, component_name, name, default=None):
     """A parameter's value in the archive's parameter set, or `default` if it binds none."""
     for component in system.components:
@@ -229,10 +203,6 @@ def _parameter(system, component_name, name, default=None):
 def _robot_of(system):
     layout = _parameter(system, "actuation", "drive_layout")
     return {0: "robobee", 1: "beeplus"}.get(None if layout is None else int(layout), "unknown")
-
-
-def _write_csv(path, result):
-    np.savetxt(path, result.data, delimiter=",", header=",".join(result.columns), comments="", fmt="%.17g")
 
 
 def _write_json(path, summary):

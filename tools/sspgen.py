@@ -33,7 +33,9 @@ def generate(folder, fmu_dir):
 
 def differences(folder_a, folder_b):
     """Relative paths of the .ssd/.ssv files that differ between two folders (or exist in one)."""
-    files = lambda f: {p.relative_to(f) for p in Path(f).rglob("*.ss[dv]")}
+    def files(folder):
+        return {p.relative_to(folder) for p in Path(folder).rglob("*.ss[dv]")}
+
     a, b = files(folder_a), files(folder_b)
     return sorted(str(p) for p in (a ^ b) | {p for p in a & b
                                                if not filecmp.cmp(Path(folder_a) / p, Path(folder_b) / p, shallow=False)})

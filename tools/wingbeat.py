@@ -1,7 +1,7 @@
 """The body's oscillation at the wingbeat frequency: its amplitude for the summary, and wingbeats.png.
 
 The window is the longest stretch of uninterrupted flight, less half a second at each end
-(take-off and landing), cut to whole wingbeats. The amplitude at frequency f is the
+(take-off and landing), at most MAX_WINDOW_S in its middle, cut to whole wingbeats. The amplitude at frequency f is the
 Hann-windowed Fourier coefficient there, 2 |sum w x exp(-2 pi i f t)| / sum w: exact for a
 sinusoid of that frequency, while the slow control motions, hundreds of frequency bins away,
 leak into it negligibly.
@@ -9,36 +9,47 @@ leak into it negligibly.
 import numpy as np
 
 TRIM_S = 0.5            # s left out at each end of the flight
+MAX_WINDOW_S = 30.0     # s: the longest window analysed (memory stays bounded for any flight)
 
 
-def attitude_deg(result):
-    """(roll, pitch) of the body at every row, in degrees: components.quaternion.to_euler_zyx's
-    ZYX angles, for all rows at once."""
-    col = {name: i for i, name in enumerate(result.columns)}
-    q0, q1, q2, q3 = (result.data[:, col[f"plant.q{j}"]] for j in range(4))
+def roll_pitch_deg(q0, q1, q2, q3):
+    """(roll, pitch) in degrees of attitude quaternions given as arrays: components.quaternion.to_euler_zyx's
+    ZYX angles, for all of them at once."""
     roll = np.arctan2(2 * (q0 * q1 + q2 * q3), 1 - 2 * (q1 * q1 + q2 * q2))
     pitch = np.arcsin(np.clip(2 * (q0 * q2 - q3 * q1), -1.0, 1.0))
     return np.degrees(roll), np.degrees(pitch)
 
 
-def flight_window(result, wingbeat_hz):
-    """Row indices of the analysed window, or an empty range if the flight was too short."""
-    col = {name: i for i, name in enumerate(result.columns)}
-    d = result.data
-    if len(d) < 2:
+def attitude_deg(result):
+    """(roll, pitch) of the body at every row of a result, in degrees."""
+    return _roll_pitch(result.data, result.columns)
+
+
+def flight_window(stretch, dt, wingbeat_hz):
+    """Row indices of the analysed window within an airborne stretch (start, end) of rows dt apart,
+    or an empty range if it is too short."""
+    start, end = stretch
+    if end - start < 2 or dt <= 0:
         return range(0)
-    airborne = np.concatenate([[False], d[:, col["plant.airborne"]] > 0.5, [False]])
-    edges = np.flatnonzero(np.diff(airborne.astype(int)))
-    starts, ends = edges[0::2], edges[1::2]
-    if len(starts) == 0:
-        return range(0)
-    longest = np.argmax(ends - starts)
-    dt = d[1, 0] - d[0, 0]
     trim = int(round(TRIM_S / dt))
-    first, last = starts[longest] + trim, ends[longest] - trim
+    first, last = start + trim, end - trim
+    longest = int(round(MAX_WINDOW_S / dt))
+    if last - first > longest:
+        first = (first + last - longest) // 2
+        last = first + longest
     per_beat = 1.0 / (wingbeat_hz * dt)
     beats = int((last - first) // per_beat)
     return range(first, first + int(round(beats * per_beat))) if beats >= 4 else range(0)
+
+
+def window_rows(result, window, csv_path):
+    """The rows of `window` at full resolution: from the result in memory, or, where the recorder
+    kept only every stride-th row, read back from result.csv (at most MAX_WINDOW_S of them)."""
+    if not len(window):
+        return np.empty((0, len(result.columns)))
+    if result.stride == 1:
+        return result.data[window.start:window.stop]
+    return np.loadtxt(csv_path, delimiter=",", skiprows=1 + window.start, max_rows=len(window), ndmin=2)
 
 
 def amplitude_at(t, x, frequency):
@@ -47,29 +58,33 @@ def amplitude_at(t, x, frequency):
     return float(2 * abs(np.sum(w * (x - np.mean(x)) * np.exp(-2j * np.pi * frequency * t))) / np.sum(w))
 
 
-def oscillation(result, wingbeat_hz):
-    """Summary fields: the body's roll and pitch amplitude at the wingbeat frequency (deg)."""
-    window = flight_window(result, wingbeat_hz)
+def _roll_pitch(rows, columns):
+    col = {name: i for i, name in enumerate(columns)}
+    return roll_pitch_deg(*(rows[:, col[f"plant.q{j}"]] for j in range(4)))
+
+
+def oscillation(rows, columns, wingbeat_hz):
+    """Summary fields: the body's roll and pitch amplitude at the wingbeat frequency (deg) over
+    the analysed window's rows."""
     fields = {"wingbeat_hz": wingbeat_hz, "wingbeat_roll_amplitude_deg": None, "wingbeat_pitch_amplitude_deg": None}
-    if len(window):
-        t = result.data[window, 0]
-        roll, pitch = (x[window] for x in attitude_deg(result))
-        fields["wingbeat_roll_amplitude_deg"] = amplitude_at(t, roll, wingbeat_hz)
-        fields["wingbeat_pitch_amplitude_deg"] = amplitude_at(t, pitch, wingbeat_hz)
+    if len(rows):
+        roll, pitch = _roll_pitch(rows, columns)
+        fields["wingbeat_roll_amplitude_deg"] = amplitude_at(rows[:, 0], roll, wingbeat_hz)
+        fields["wingbeat_pitch_amplitude_deg"] = amplitude_at(rows[:, 0], pitch, wingbeat_hz)
     return fields
 
 
-def plot_wingbeats(result, summary, wingbeat_hz, path, beats=5):
-    """wingbeats.png: roll and pitch over a few wingbeats mid-flight, and the spectrum of pitch."""
+def plot_wingbeats(rows, columns, summary, wingbeat_hz, path, beats=5):
+    """wingbeats.png: roll and pitch over a few wingbeats mid-flight, and the spectrum of pitch,
+    from the analysed window's rows."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    window = flight_window(result, wingbeat_hz)
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 7))
-    if len(window):
-        t = result.data[window, 0]
-        roll, pitch = (x[window] for x in attitude_deg(result))
+    if len(rows):
+        t = rows[:, 0]
+        roll, pitch = _roll_pitch(rows, columns)
         middle = len(t) // 2
         shown = slice(middle, middle + int(round(beats / (wingbeat_hz * (t[1] - t[0])))) + 1)
         top.plot(1000 * (t[shown] - t[shown][0]), roll[shown], "C1.-", lw=1, label="roll")

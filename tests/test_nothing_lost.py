@@ -1,0 +1,143 @@
+"""Runs that end early keep what they recorded, and no run loses another's results.
+
+Each test drives a real `fwmav run` process (or the run API) and looks at the files it leaves:
+a Ctrl-C and a SIGTERM mid-flight, a kill -9, two runs into one folder, a refused re-run, a
+folder that is not ours, and the memory of a long flight.
+"""
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from tools.cli import main
+from tools.recording import BLOCK_ROWS
+
+BASE = 0.0005       # s, the rig's base step
+
+
+def fwmav(build_dir, *argv, cwd):
+    """A real `fwmav` process; its output goes to files in cwd."""
+    return subprocess.Popen([sys.executable, "-m", "tools.cli", *argv, "--build", str(build_dir)], cwd=cwd,
+                            stdout=open(cwd / "stdout.txt", "w"), stderr=open(cwd / "stderr.txt", "w"))
+
+
+def wait_for_rows(csv, rows, process, timeout=60):
+    """Wait until result.csv holds at least `rows` rows (the flight is under way)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        assert process.poll() is None, "the run ended before it could be interrupted"
+        if csv.is_file() and csv.stat().st_size > 0 and sum(1 for _ in open(csv)) > rows:
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"{csv} did not reach {rows} rows in {timeout} s")
+
+
+def rows_of(csv):
+    with open(csv) as f:
+        header = f.readline().strip().split(",")
+    return header, np.loadtxt(csv, delimiter=",", skiprows=1, ndmin=2)
+
+
+@pytest.mark.parametrize("sent, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_mid_flight_stops_at_a_tick_and_keeps_every_file(build_dir, tmp_path, sent, code):
+    out = tmp_path / "out"
+    process = fwmav(build_dir, "run", "robobee-hover", "--out", str(out), cwd=tmp_path)
+    wait_for_rows(tmp_path / "out.partial" / "result.csv", 2 * BLOCK_ROWS, process)
+    process.send_signal(sent)
+    assert process.wait(timeout=60) == code
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["signal"] == signal.Signals(sent).name
+    assert 2 * BLOCK_ROWS * BASE <= summary["end_time"] < 20.0
+    header, data = rows_of(out / "result.csv")
+    assert header[0] == "time" and len(header) == data.shape[1]
+    # every base tick up to the one it stopped at, ticks exact
+    assert np.array_equal(data[:, 0], np.arange(len(data)) * BASE)
+    assert data[-1, 0] == summary["end_time"]
+    assert (out / "figure.png").stat().st_size > 0 and (out / "wingbeats.png").stat().st_size > 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "stderr.txt", "stdout.txt"]   # no .partial, .work
+    assert f"stopped by {signal.Signals(sent).name} at t = " in (tmp_path / "stderr.txt").read_text()
+    assert "Traceback" not in (tmp_path / "stderr.txt").read_text()
+
+
+def test_a_killed_run_leaves_a_valid_csv_and_a_summary_that_says_so_and_the_next_run_keeps_it(build_dir, tmp_path):
+    out = tmp_path / "out"
+    process = fwmav(build_dir, "run", "robobee-hover", "--out", str(out), cwd=tmp_path)
+    partial = tmp_path / "out.partial"
+    wait_for_rows(partial / "result.csv", 3 * BLOCK_ROWS, process)
+    process.kill()
+    process.wait(timeout=30)
+    summary = json.loads((partial / "summary.json").read_text())
+    assert summary["status"] == "running" and "not finished" in summary["reason"]
+    _, data = rows_of(partial / "result.csv")
+    assert len(data) >= 3 * BLOCK_ROWS and len(data) % BLOCK_ROWS == 0      # whole flushed blocks only
+    assert np.array_equal(data[:, 0], np.arange(len(data)) * BASE)
+    assert not out.exists()
+    # the next run into the same folder moves the unfinished one aside instead of deleting it
+    assert main(["run", "robobee-hover", "--stop-time", "0.01", "--out", str(out), "--build", str(build_dir)]) == 0
+    aside = [p for p in tmp_path.iterdir() if p.name.startswith("out.unfinished-")]
+    assert len(aside) == 1 and np.array_equal(rows_of(aside[0] / "result.csv")[1], data)
+    assert json.loads((out / "summary.json").read_text())["status"] == "completed"
+
+
+def test_a_second_run_into_a_folder_being_written_is_refused_and_the_first_one_finishes(build_dir, tmp_path, capsys):
+    out = tmp_path / "out"
+    first = fwmav(build_dir, "run", "robobee-hover", "--stop-time", "8", "--out", str(out), cwd=tmp_path)
+    wait_for_rows(tmp_path / "out.partial" / "result.csv", BLOCK_ROWS, first)
+    code = main(["run", "beeplus-hover", "--stop-time", "0.01", "--out", str(out), "--build", str(build_dir)])
+    err = capsys.readouterr().err.strip()
+    assert code == 1 and f"another run (pid {first.pid}) is writing it" in err and len(err.splitlines()) == 1
+    assert first.wait(timeout=120) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scenario"] == "robobee-hover" and summary["end_time"] == 8.0
+
+
+def test_a_refused_run_leaves_the_previous_results_untouched(build_dir, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", "robobee-hover", "--stop-time", "0.05", "--out", str(out), "--build", str(build_dir)]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    for bad in (["--set", "plant.m=-1"], ["--set", "mocap.seed=4294967296"], ["--stop-time", "nan"],
+                ["--base-step", "0"], ["--stop-time", "0.0001"]):
+        assert main(["run", "robobee-hover", "--out", str(out), "--build", str(build_dir), *bad]) == 1, bad
+        assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+        assert [p.name for p in tmp_path.iterdir()] == ["out"]
+    capsys.readouterr()
+
+
+def test_a_folder_that_is_not_a_result_folder_is_refused_before_time_0(build_dir, tmp_path, capsys):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep me")
+    assert main(["run", "robobee-hover", "--stop-time", "0.01", "--out", str(mine), "--build", str(build_dir)]) == 1
+    assert "'notes.txt', which is not a result of fwmav run" in capsys.readouterr().err
+    assert [p.name for p in mine.iterdir()] == ["notes.txt"]
+    a_file = tmp_path / "a-file"
+    a_file.write_text("")
+    assert main(["run", "robobee-hover", "--stop-time", "0.01", "--out", str(a_file / "sub"),
+                 "--build", str(build_dir)]) == 1
+    assert f"{a_file / 'sub'}: cannot write there" in capsys.readouterr().err
+
+
+def peak_memory_mb(build_dir, cwd, stop_time):
+    """Peak resident memory (MB) of a whole `fwmav run` process flying robobee-hover for stop_time s."""
+    script = ("import resource, sys; from tools.cli import main; "
+              f"code = main(['run', 'robobee-hover', '--stop-time', '{stop_time}', '--out', 'out{stop_time}', "
+              f"'--build', {str(build_dir)!r}]); "
+              "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024); sys.exit(code)")
+    done = subprocess.run([sys.executable, "-c", script], cwd=cwd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    return float(done.stdout.strip().splitlines()[-1])
+
+
+def test_a_long_flight_keeps_memory_flat(build_dir, tmp_path):
+    """Three times the flight, three times result.csv, the same memory: past 10 s the recorder keeps
+    every second row, every fourth, ... in memory, and the summary's figures are kept as it goes.
+    Both flights land at 18 s, so their wingbeat windows are the same. (Before, every row stayed
+    in memory as a list, about 1.5 kB per tick: +95 MB here.)"""
+    short, long = peak_memory_mb(build_dir, tmp_path, 20), peak_memory_mb(build_dir, tmp_path, 60)
+    rows = [sum(1 for _ in open(tmp_path / f"out{t}" / "result.csv")) - 1 for t in (20, 60)]
+    assert rows == [round(20 / BASE) + 1, round(60 / BASE) + 1]
+    assert long - short < 15, (short, long)

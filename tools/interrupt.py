@@ -1,0 +1,44 @@
+"""Ctrl-C and SIGTERM as a request to stop at the next tick boundary.
+
+While a flight is on, the default handlers would raise KeyboardInterrupt wherever Python
+happens to be, often inside an FMU's own Python code (which pythonfmu reports as a failed
+doStep) or inside matplotlib. Instead the signal is noted, every host's loop looks at
+`request.signal` once per tick, and the run ends as `interrupted`, its results written.
+"""
+import signal
+import threading
+from contextlib import contextmanager
+
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
+EXIT_CODES = {s.name: 128 + s for s in SIGNALS}     # SIGINT 130, SIGTERM 143, as a shell reports them
+
+
+class StopRequest:
+    """`signal` is None until a stop is asked for, then the signal's number."""
+
+    def __init__(self):
+        self.signal = None
+
+    def catch(self, number, frame):
+        if self.signal is None:
+            self.signal = number
+
+    @property
+    def name(self):
+        return signal.Signals(self.signal).name
+
+
+@contextmanager
+def stop_on_signals():
+    """A StopRequest that SIGINT and SIGTERM set while the block runs (where Python lets us handle
+    signals: the main thread; elsewhere, such as a Dask worker's thread, it is never set)."""
+    request = StopRequest()
+    if threading.current_thread() is not threading.main_thread():
+        yield request
+        return
+    previous = {number: signal.signal(number, request.catch) for number in SIGNALS}
+    try:
+        yield request
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)

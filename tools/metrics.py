@@ -1,0 +1,121 @@
+"""The paper's figures of a flight, kept exactly block by block as the recorder writes it.
+
+`FlightFigures` observes the recorder (tools.recording): over every recorded row it keeps the
+airborne time, the largest horizontal and altitude errors, roll and pitch, the saturated
+fraction, whether and when the robot fell or stayed on the table, and the longest airborne
+stretch (for the wingbeat analysis). Nothing in it grows with the length of the flight.
+"""
+import math
+
+import numpy as np
+
+from components.controller import CUTOFF_REASONS
+
+from .recording import STATUS_COMPLETED, STATUS_SAFETY_CUTOFF, Result
+from .wingbeat import roll_pitch_deg
+
+STATUS_FELL = "fell"
+STATUS_GROUNDED = "grounded"
+FALL_HEIGHT = 0.01          # m: back on the table from this high, while the reference is as high, is a fall
+
+
+class FlightFigures:
+    """Recorder observer: the summary's figures over every row, in bounded memory."""
+
+    def open(self, columns):
+        self.col = {name: i for i, name in enumerate(columns)}
+        self.rows = self.airborne_rows = self.saturated_rows = 0
+        self.maxima = {"max_horizontal_error_m": None, "max_altitude_error_m": None,
+                       "max_roll_deg": None, "max_pitch_deg": None}
+        self.first_time = self.second_time = None
+        self.first_up = None            # row index of the first row more than FALL_HEIGHT up
+        self.fall = None                # (row index, time, reference height) of the first fall
+        self.asked_up = None            # time at which the reference first rose FALL_HEIGHT
+        self.stretch_start = None       # row index where the current airborne stretch began
+        self.longest = (0, 0)           # (start, end) row indices of the longest airborne stretch
+
+    def add(self, block):
+        c, first = self.col, self.rows
+        index = np.arange(first, first + len(block))
+        if self.first_time is None:
+            self.first_time = block[0, 0]
+        if self.second_time is None and index[-1] >= 1:
+            self.second_time = block[1 - first, 0]
+        r3, rd3 = block[:, c["plant.r3"]], block[:, c["controller.rd3"]]
+        airborne = block[:, c["plant.airborne"]] > 0.5
+        asked = np.flatnonzero(rd3 > FALL_HEIGHT)
+        if self.asked_up is None and len(asked):
+            self.asked_up = float(block[asked[0], 0])
+        up = np.flatnonzero(r3 > FALL_HEIGHT)
+        if self.first_up is None and len(up):
+            self.first_up = first + int(up[0])
+        if self.fall is None and self.first_up is not None:
+            fallen = np.flatnonzero((index > self.first_up) & ~airborne & (rd3 > FALL_HEIGHT))
+            if len(fallen):
+                j = fallen[0]
+                self.fall = (first + int(j), float(block[j, 0]), float(rd3[j]))
+        self._stretches(airborne, first)
+        self.rows += len(block)
+        if airborne.any():
+            self._airborne_figures(block[airborne])
+
+    def _stretches(self, airborne, first):
+        edges = np.flatnonzero(np.diff(np.concatenate([[self.stretch_start is not None], airborne]).astype(int)))
+        for edge in edges:
+            if airborne[edge]:
+                self.stretch_start = first + int(edge)
+            else:
+                self._close_stretch(first + int(edge))
+
+    def _close_stretch(self, end):
+        if end - self.stretch_start > self.longest[1] - self.longest[0]:
+            self.longest = (self.stretch_start, end)
+        self.stretch_start = None
+
+    def _airborne_figures(self, a):
+        c = self.col
+        e1 = a[:, c["plant.r1"]] - a[:, c["controller.rd1"]]
+        e2 = a[:, c["plant.r2"]] - a[:, c["controller.rd2"]]
+        # The landing reference ends below the table (land3 < 0) to press the robot onto it;
+        # the error counts against the reference clamped to the table, where the robot can be.
+        e3 = a[:, c["plant.r3"]] - np.maximum(a[:, c["controller.rd3"]], 0.0)
+        roll, pitch = roll_pitch_deg(*(a[:, c[f"plant.q{j}"]] for j in range(4)))
+        for name, values in (("max_horizontal_error_m", np.hypot(e1, e2)), ("max_altitude_error_m", np.abs(e3)),
+                             ("max_roll_deg", np.abs(roll)), ("max_pitch_deg", np.abs(pitch))):
+            largest = float(np.max(values))
+            old = self.maxima[name]
+            self.maxima[name] = largest if old is None or largest > old or math.isnan(largest) else old
+        self.airborne_rows += len(a)
+        self.saturated_rows += int(np.count_nonzero(a[:, c["actuation.saturated"]] > 0.5))
+
+    def longest_stretch(self):
+        """(start, end) row indices of the longest airborne stretch, end exclusive."""
+        if self.stretch_start is not None:
+            self._close_stretch(self.rows)
+        return self.longest
+
+    def row_interval(self):
+        return float(self.second_time - self.first_time) if self.second_time is not None else 0.0
+
+
+def summarize(result: Result, figures: FlightFigures) -> dict:
+    """The run's status, reason and speed, and the paper's figures over the airborne part."""
+    reason, status = result.reason, result.status
+    if status == STATUS_SAFETY_CUTOFF:
+        code = int(result.last[figures.col["controller.cutoff_reason"]])
+        reason = f"safety cut-off: {CUTOFF_REASONS.get(code, 'unknown reason')} ({reason})"
+    if status == STATUS_COMPLETED and figures.fall is not None:
+        _, when, height = figures.fall
+        status = STATUS_FELL
+        reason = f"fell onto the table at t = {when:.3f} s, with the reference {100 * height:.1f} cm above it"
+    elif status == STATUS_COMPLETED and figures.asked_up is not None and figures.first_up is None:
+        status = STATUS_GROUNDED
+        reason = (f"never rose {100 * FALL_HEIGHT:.0f} cm above the table, though the reference did "
+                  f"from t = {figures.asked_up:.3f} s")
+    airborne = figures.airborne_rows
+    return {"status": status, "end_time": result.end_time, "reason": reason,
+            "airborne_time_s": float(airborne * figures.row_interval()),
+            "fell_at_s": None if figures.fall is None else figures.fall[1], **figures.maxima,
+            "saturated_fraction": figures.saturated_rows / airborne if airborne else None,
+            "wall_time_s": result.wall_time,
+            "realtime_factor": result.end_time / result.wall_time if result.wall_time > 0 else math.inf}

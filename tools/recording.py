@@ -1,0 +1,97 @@
+"""One result type and one recorder for every host: result.csv written as the flight goes.
+
+A host hands the recorder one row per recorded tick (time first, then every Real output as
+`component.variable`). Every `block_rows` rows the recorder writes them to result.csv and flushes,
+so a run that is killed leaves a valid file up to its last block; it passes each block to its
+observers (tools.metrics keeps the paper's figures exactly, over every row); and it keeps a copy in
+memory for the figures, every row up to `keep_rows`, then every second row, every fourth, ...,
+so memory stays bounded for any stop time.
+"""
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+STATUS_COMPLETED = "completed"
+STATUS_SAFETY_CUTOFF = "safety_cutoff"
+STATUS_ERROR = "error"
+STATUS_INTERRUPTED = "interrupted"
+STATUS_RUNNING = "running"          # in summary.json while the run goes on; left there if it was killed
+
+BLOCK_ROWS = 2000                   # rows per flushed block: 1 s of flight at 2 kHz
+KEEP_ROWS = 20_000                  # rows kept in memory at full resolution (10 s at 2 kHz, ~8 MB), for the figures
+
+
+@dataclass
+class Result:
+    status: str                 # one of the STATUS_* above
+    end_time: float             # s, the last recorded instant
+    reason: str
+    columns: list               # "time", then "component.variable"
+    data: np.ndarray            # the recorded rows; every `stride`-th one of them past KEEP_ROWS
+    wall_time: float            # s
+    rows: int = 0               # rows recorded (in result.csv)
+    stride: int = 1             # data holds rows 0, stride, 2 stride, ... of result.csv
+    last: np.ndarray = None     # the last recorded row
+
+
+class Recorder:
+    """Rows in, result.csv and a bounded copy out. Without a path it only keeps them in memory
+    (keep_rows=None keeps all)."""
+
+    def __init__(self, path: Path | None = None, observers=(), block_rows=BLOCK_ROWS, keep_rows=KEEP_ROWS):
+        self.path, self.observers = path, list(observers)
+        self.block_rows, self.keep_rows = block_rows, keep_rows
+        self.columns, self.file = None, None
+        self.pending, self.kept, self.kept_rows = [], [], 0
+        self.count, self.stride, self.last = 0, 1, None
+
+    def open(self, columns: list):
+        """Called by the host once it knows its columns ("time" first)."""
+        self.columns = list(columns)
+        if self.path is not None:
+            self.file = open(self.path, "w")
+            self.file.write(",".join(self.columns) + "\n")
+            self.file.flush()
+        for observer in self.observers:
+            observer.open(self.columns)
+
+    def append(self, row: list):
+        self.pending.append(row)
+        if len(self.pending) >= self.block_rows:
+            self.flush()
+
+    def flush(self):
+        if not self.pending:
+            return
+        block = np.array(self.pending, dtype=float)
+        self.pending = []
+        if self.file is not None:
+            np.savetxt(self.file, block, delimiter=",", fmt="%.17g")
+            self.file.flush()
+        for observer in self.observers:
+            observer.add(block)
+        self._keep(block)
+        self.count += len(block)
+        self.last = block[-1]
+
+    def _keep(self, block):
+        kept = block[(-self.count) % self.stride::self.stride]
+        self.kept.append(kept if self.stride == 1 else kept.copy())    # a view would hold the whole block
+        self.kept_rows += len(kept)
+        if self.keep_rows is not None and self.kept_rows > self.keep_rows:
+            merged = np.concatenate(self.kept)[::2].copy()
+            self.kept, self.kept_rows, self.stride = [merged], len(merged), 2 * self.stride
+
+    def finish(self, status: str, end_time: float, reason: str, wall_time: float) -> Result:
+        """Write what is pending, close result.csv, and return the Result."""
+        self.close()
+        width = len(self.columns or ())
+        data = np.concatenate(self.kept) if self.kept else np.empty((0, width))
+        return Result(status, end_time, reason, self.columns, data, wall_time, self.count, self.stride, self.last)
+
+    def close(self):
+        self.flush()
+        if self.file is not None:
+            self.file.close()
+            self.file = None

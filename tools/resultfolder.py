@@ -1,0 +1,106 @@
+"""A run's result folder, never lost to a later run.
+
+A run into OUT writes into OUT.partial/ (its temporary files in OUT.partial/.work/), and only
+when it has ended, its files written, does OUT.partial/ take the place of OUT/. A run refused
+before time 0 removes its OUT.partial/ and leaves OUT/ as it was. One run at a time holds the
+lock file `.OUT.lock` beside them while it runs (flock: the kernel releases it when the process
+dies, so a killed run leaves no stale lock, only the empty file). A killed run leaves OUT.partial/ with a valid result.csv up to its last
+flushed block and a summary.json that says it did not finish; the next run moves it aside to
+OUT.unfinished-<time>/ instead of deleting it.
+"""
+import fcntl
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+
+class FolderError(Exception):
+    """The result folder cannot be used; the message names it."""
+
+
+class ResultFolder:
+    """`with ResultFolder(out, outputs) as folder:` write into folder.path, temporary files into
+    folder.work, then folder.commit() (or folder.discard() for a run refused before time 0)."""
+
+    def __init__(self, out: Path, outputs: tuple):
+        self.out, self.outputs = Path(out), set(outputs)
+        self.path = self.out.with_name(self.out.name + ".partial")
+        self.work = (self.path / ".work").absolute()      # fmpy makes file URIs of the paths in it
+        self.lock_path = self.out.with_name(f".{self.out.name}.lock")
+        self.lock = None
+
+    def __enter__(self):
+        if self.out.exists() and not self.out.is_dir():
+            raise FolderError(f"{self.out}: exists and is not a folder")
+        if self.out.is_dir():
+            foreign = sorted(p.name for p in self.out.iterdir() if p.name not in self.outputs)
+            if foreign:
+                raise FolderError(f"{self.out}: holds {foreign[0]!r}, which is not a result of fwmav run; "
+                                  f"give another --out (a run replaces its folder whole)")
+        try:
+            self.out.parent.mkdir(parents=True, exist_ok=True)
+            self._lock()
+        except OSError as error:
+            raise FolderError(f"{self.out}: cannot write there ({error.strerror})") from None
+        if self.path.exists():                      # left by a run that was killed: keep it, aside
+            aside = self.out.with_name(f"{self.out.name}.unfinished-{time.strftime('%Y%m%d-%H%M%S')}")
+            self.path.rename(aside)
+            print(f"fwmav: {self.path} was left by a run that did not finish; moved to {aside}", file=sys.stderr)
+        try:
+            self.work.mkdir(parents=True)
+        except OSError as error:
+            self._release()
+            raise FolderError(f"{self.out}: cannot write there ({error.strerror})") from None
+        return self
+
+    def commit(self):
+        """Put the finished run in the place of OUT/ (the old one is removed only after that)."""
+        shutil.rmtree(self.work, ignore_errors=True)
+        old = self.out.with_name(f"{self.out.name}.replaced-{os.getpid()}")
+        if self.out.exists():
+            self.out.rename(old)
+        self.path.rename(self.out)
+        shutil.rmtree(old, ignore_errors=True)
+
+    def discard(self):
+        """A run refused before time 0: nothing of it stays, OUT/ is untouched."""
+        shutil.rmtree(self.path, ignore_errors=True)
+
+    def __exit__(self, kind, error, trace):
+        if self.path.exists():                      # not committed: a crash; keep what it wrote
+            shutil.rmtree(self.work, ignore_errors=True)
+        self._release()
+        return False
+
+    def _lock(self):
+        """Take the lock file, or raise FolderError naming the run that holds it. A lock file is
+        removed by its holder when it is done, so after taking it, check it is still the one at
+        the path (else another run removed it meanwhile: take the new one)."""
+        while True:
+            lock = open(self.lock_path, "a+")
+            try:
+                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                lock.seek(0)
+                owner = lock.read().strip() or "?"
+                lock.close()
+                raise FolderError(f"{self.out}: another run (pid {owner}) is writing it; wait for it to end "
+                                  f"or give another --out") from None
+            try:
+                if os.stat(self.lock_path).st_ino == os.fstat(lock.fileno()).st_ino:
+                    break
+            except FileNotFoundError:
+                pass
+            lock.close()
+        lock.truncate(0)
+        lock.write(str(os.getpid()))
+        lock.flush()
+        self.lock = lock
+
+    def _release(self):
+        if self.lock is not None:
+            self.lock_path.unlink(missing_ok=True)  # while still holding it; see _lock
+            self.lock.close()                       # closing the file releases the flock
+            self.lock = None
