@@ -18,12 +18,11 @@ import time
 from pathlib import Path
 
 import numpy as np
-
-from tools.inprocess import BASE, fly_in_process
-from tools.master import Master
-from tools.run import build_all, run
-from tools.scenarios import SCENARIOS
-from tools.ssp import open_system
+from fwmav.tools.cosim.inprocess import BASE, fly_in_process
+from fwmav.tools.cosim.master import Master
+from fwmav.tools.experiments.run import build_all, run
+from fwmav.tools.experiments.scenarios import SCENARIOS
+from fwmav.tools.ssp.structure import open_system
 
 
 def fly_through_fmus(archive, stop_time):

@@ -1,9 +1,8 @@
 """Actuation FMU: wrench to command channels and 100 Hz drive voltages (components.actuation)."""
+from fwmav.components import actuation
+from fwmav.components.robots import robobee
 from fwmav_slave import Fmi2Slave, SampleClock
 from pythonfmu import Fmi2Variability
-
-from components import actuation
-from components.robots import robobee
 
 
 class Actuation(Fmi2Slave):

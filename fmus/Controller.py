@@ -1,9 +1,8 @@
 """Controller FMU: quaternion attitude and position control at 2 kHz, reference and safety (components.controller)."""
+from fwmav.components import controller
+from fwmav.components.robots import robobee
 from fwmav_slave import Fmi2Slave, SampleClock
 from pythonfmu import Fmi2Variability
-
-from components import controller
-from components.robots import robobee
 
 AXES = (1, 2, 3)
 

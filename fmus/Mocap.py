@@ -1,9 +1,8 @@
 """Mocap FMU: 500 Hz motion capture with latency, noise and the EQ15 velocity filter (components.mocap)."""
+from fwmav.components import mocap
+from fwmav.components.robots import robobee
 from fwmav_slave import Fmi2Slave, SampleClock
 from pythonfmu import Fmi2Variability
-
-from components import mocap
-from components.robots import robobee
 
 AXES = (1, 2, 3)
 

@@ -1,9 +1,8 @@
 """Plant FMU: the robot's body on its table (components.plant), at any communication step."""
+from fwmav.components import plant
+from fwmav.components.robots import robobee
 from fwmav_slave import Fmi2Slave
 from pythonfmu import Fmi2Variability
-
-from components import plant
-from components.robots import robobee
 
 AXES = (1, 2, 3)
 

@@ -26,11 +26,10 @@ from math import ceil
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement
 
+from fwmav.components.parameters import BASE_UNITS
 from pythonfmu import Fmi2Causality, Fmi2Variability, Integer, Real
 from pythonfmu import Fmi2Slave as PythonFmuSlave
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
-
-from components.parameters import BASE_UNITS
 
 
 class RealWithUnit(Real):

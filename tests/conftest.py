@@ -1,7 +1,6 @@
 """Shared fixtures: one build of the FMUs and archives per test session."""
 import pytest
-
-from tools.run import build_all
+from fwmav.tools.experiments.run import build_all
 
 
 @pytest.fixture(scope="session")

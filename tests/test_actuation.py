@@ -3,9 +3,8 @@ import math
 
 import numpy as np
 import pytest
-
-from components.actuation import Actuation
-from components.robots import bee_plus, robobee
+from fwmav.components.actuation import Actuation
+from fwmav.components.robots import bee_plus, robobee
 
 
 def make(robot, **changes):

@@ -10,10 +10,11 @@ import zipfile
 
 import pytest
 from fmpy import extract
-
-from tools import ssp
-from tools.cli import main
-from tools.ssp import SspError, extract_archive, extract_fmu, open_system, read_system, repack
+from fwmav.tools import ssp
+from fwmav.tools.cli import main
+from fwmav.tools.ssp import SspError
+from fwmav.tools.ssp.archive import extract_archive, extract_fmu, repack
+from fwmav.tools.ssp.structure import open_system, read_system
 
 SSD = "SystemStructure.ssd"
 PLANT_SSV = "parameters/robobee-hover/plant.ssv"

@@ -16,10 +16,9 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
-
-from tools.cli import main
-from tools.master import FmuLog
-from tools.run import run
+from fwmav.tools.cli import main
+from fwmav.tools.cosim.master import FmuLog
+from fwmav.tools.experiments.run import run
 
 
 def refused(capsys, build_dir, tmp_path, *argv):
@@ -80,8 +79,8 @@ def test_a_step_size_hint_that_shares_no_sane_base_step_is_refused_at_once_with_
 
 def test_an_inline_override_of_an_input_through_the_master_is_refused(build_dir, tmp_path):
     """The master itself refuses to set anything but a parameter (an FMU's input is the wiring's)."""
-    from tools.master import Master, MasterError
-    from tools.ssp import open_system
+    from fwmav.tools.cosim.master import Master, MasterError
+    from fwmav.tools.ssp.structure import open_system
     system = open_system(build_dir / "ssp" / "robobee-hover.ssp", tmp_path)
     with pytest.raises(MasterError, match="plant.a1 is an input, not a parameter"):
         Master(system, tmp_path, overrides={"plant.a1": 1.0}).run(0.01)

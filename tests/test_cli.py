@@ -5,11 +5,10 @@ import shutil
 import zipfile
 
 import pytest
-
-from components.robots import bee_plus
-from tools.cli import main
-from tools.run import EXIT_CODES, RunError
-from tools.ssp import read_parameter_set
+from fwmav.components.robots import bee_plus
+from fwmav.tools.cli import main
+from fwmav.tools.experiments.run import EXIT_CODES, RunError
+from fwmav.tools.ssp.structure import read_parameter_set
 
 
 def fails(capsys, *argv):

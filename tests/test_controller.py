@@ -3,11 +3,10 @@ import math
 
 import numpy as np
 import pytest
-
-from components import quaternion as quat
-from components.controller import CUTOFF_BOX, CUTOFF_TILT, Controller, desired_attitude, smooth_step
-from components.plant import G
-from components.robots import bee_plus, robobee
+from fwmav.components import quaternion as quat
+from fwmav.components.controller import CUTOFF_BOX, CUTOFF_TILT, Controller, desired_attitude, smooth_step
+from fwmav.components.plant import G
+from fwmav.components.robots import bee_plus, robobee
 
 HOVER_T = 10.0                   # s, inside the default flight's hover phase
 HOVER = (0.0, 0.0, 0.10)

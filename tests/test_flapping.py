@@ -8,16 +8,15 @@ import math
 
 import numpy as np
 import pytest
+from fwmav.components.actuation import Actuation
+from fwmav.components.plant import G, Plant
+from fwmav.components.robots import bee_plus, robobee, with_flapping_wings
+from fwmav.tools.analysis.wingbeat import amplitude_at
+from fwmav.tools.cosim.inprocess import BASE, InProcessRig
+from fwmav.tools.experiments.calibrate import AXES, LEVELS, mean_body_wrench, mean_wrench, sweeps
+from fwmav.tools.experiments.run import run
+from fwmav.tools.experiments.scenarios import FLAPPING_STEP, SCENARIOS
 from scipy.integrate import cumulative_trapezoid, trapezoid
-
-from components.actuation import Actuation
-from components.plant import G, Plant
-from components.robots import bee_plus, robobee, with_flapping_wings
-from tools.calibrate import AXES, LEVELS, mean_body_wrench, mean_wrench, sweeps
-from tools.inprocess import BASE, InProcessRig
-from tools.run import run
-from tools.scenarios import FLAPPING_STEP, SCENARIOS
-from tools.wingbeat import amplitude_at
 
 ROBOTS = {"robobee": robobee, "beeplus": bee_plus}
 

@@ -8,10 +8,9 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
-
-from components import actuation, controller, mocap, plant
-from components.robots import robobee
-from tools.master import FmuLog
+from fwmav.components import actuation, controller, mocap, plant
+from fwmav.components.robots import robobee
+from fwmav.tools.cosim.master import FmuLog
 
 DECLARED = {"Plant": plant.PARAMETERS, "Actuation": actuation.PARAMETERS,
             "Mocap": mocap.PARAMETERS, "Controller": controller.PARAMETERS}

@@ -20,16 +20,16 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import Parameter, ParameterSet
-
-from tools.cli import main
-from tools.compare import compare, load_result
-from tools.environment import environment_lines
-from tools.hosts import ecos_command
-from tools.inprocess import fly_in_process
-from tools.master import FmuLog
-from tools.run import run
-from tools.scenarios import SCENARIOS
-from tools.ssp import open_system, repack
+from fwmav.tools.analysis.compare import compare, load_result
+from fwmav.tools.cli import main
+from fwmav.tools.cosim.environment import environment_lines
+from fwmav.tools.cosim.hosts import ecos_command
+from fwmav.tools.cosim.inprocess import fly_in_process
+from fwmav.tools.cosim.master import FmuLog
+from fwmav.tools.experiments.run import run
+from fwmav.tools.experiments.scenarios import SCENARIOS
+from fwmav.tools.ssp.archive import repack
+from fwmav.tools.ssp.structure import open_system
 
 PLANT_STATES = [f"plant.{n}" for n in ("r1", "r2", "r3", "v1", "v2", "v3", "q0", "q1", "q2", "q3", "w1", "w2", "w3")]
 TOLERANCE = 1e-9

@@ -3,10 +3,9 @@ import math
 
 import numpy as np
 import pytest
-
-from components import quaternion as quat
-from components.mocap import DerivativeFilter, MotionCapture
-from components.robots import robobee
+from fwmav.components import quaternion as quat
+from fwmav.components.mocap import DerivativeFilter, MotionCapture
+from fwmav.components.robots import robobee
 
 LAM, T = 125.0, 0.002
 

@@ -12,16 +12,15 @@ import time
 
 import numpy as np
 import pytest
-
-from tools.cli import main
-from tools.recording import BLOCK_ROWS
+from fwmav.tools.cli import main
+from fwmav.tools.cosim.recording import BLOCK_ROWS
 
 BASE = 0.0005       # s, the rig's base step
 
 
 def fwmav(build_dir, *argv, cwd):
     """A real `fwmav` process; its output goes to files in cwd."""
-    return subprocess.Popen([sys.executable, "-m", "tools.cli", *argv, "--build", str(build_dir)], cwd=cwd,
+    return subprocess.Popen([sys.executable, "-m", "fwmav.tools.cli", *argv, "--build", str(build_dir)], cwd=cwd,
                             stdout=open(cwd / "stdout.txt", "w"), stderr=open(cwd / "stderr.txt", "w"))
 
 
@@ -123,7 +122,7 @@ def test_a_folder_that_is_not_a_result_folder_is_refused_before_time_0(build_dir
 
 def peak_memory_mb(build_dir, cwd, stop_time):
     """Peak resident memory (MB) of a whole `fwmav run` process flying robobee-hover for stop_time s."""
-    script = ("import resource, sys; from tools.cli import main; "
+    script = ("import resource, sys; from fwmav.tools.cli import main; "
               f"code = main(['run', 'robobee-hover', '--stop-time', '{stop_time}', '--out', 'out{stop_time}', "
               f"'--build', {str(build_dir)!r}]); "
               "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024); sys.exit(code)")

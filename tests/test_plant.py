@@ -3,10 +3,9 @@ import math
 
 import numpy as np
 import pytest
-
-from components import quaternion as quat
-from components.plant import G, Plant
-from components.robots import bee_plus, robobee
+from fwmav.components import quaternion as quat
+from fwmav.components.plant import G, Plant
+from fwmav.components.robots import bee_plus, robobee
 
 
 def make(robot=robobee, drag=True, **changes):

@@ -3,8 +3,7 @@ import math
 
 import numpy as np
 import pytest
-
-from components import quaternion as quat
+from fwmav.components import quaternion as quat
 
 
 def random_unit_quaternions(n, seed=0):
@@ -45,8 +44,8 @@ def test_rotation_vector_is_the_exponential_map():
 
 
 def test_the_result_attitude_is_to_euler_zyx_for_every_row():
-    from tools.master import Result
-    from tools.wingbeat import attitude_deg
+    from fwmav.tools.analysis.wingbeat import attitude_deg
+    from fwmav.tools.cosim.master import Result
     q = np.array(random_unit_quaternions(200, seed=3))
     result = Result("completed", 1.0, "", ["time", "plant.q0", "plant.q1", "plant.q2", "plant.q3"],
                     np.column_stack([np.arange(200), q]), 0.0)

@@ -3,9 +3,8 @@ import json
 
 import numpy as np
 import pytest
-
-from tools.cli import main
-from tools.run import run
+from fwmav.tools.cli import main
+from fwmav.tools.experiments.run import run
 
 PAPER_HORIZONTAL_M, PAPER_ALTITUDE_M = 0.07, 0.06          # section VI, RoboBee (Fig. 4)
 
@@ -105,8 +104,8 @@ def test_an_fmu_error_keeps_the_files_and_exits_non_zero(build_dir, tmp_path, ca
 
 def test_master_flies_the_documented_coupling_scheme_to_the_last_bit(build_dir, tmp_path):
     """tools.inprocess writes the scheme out over the bare components; the FMUs must agree exactly."""
-    from tools.inprocess import fly_in_process
-    from tools.scenarios import SCENARIOS
+    from fwmav.tools.cosim.inprocess import fly_in_process
+    from fwmav.tools.experiments.scenarios import SCENARIOS
 
     _, d = load(run("robobee-hover", out=tmp_path, build_dir=build_dir, stop_time=3.0)[1])
     names = ["r1", "r2", "r3", "v1", "v2", "v3", "q0", "q1", "q2", "q3", "w1", "w2", "w3"]

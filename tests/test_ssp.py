@@ -3,11 +3,12 @@ import zipfile
 
 import pytest
 from fmpy.ssp.ssd import validate_tree
+from fwmav.tools.experiments.scenarios import SCENARIOS, parameter_sets
+from fwmav.tools.ssp import SspError, sspgen
+from fwmav.tools.ssp.archive import extract_archive
+from fwmav.tools.ssp.structure import read_system
+from fwmav.tools.ssp.write import COMPONENTS, CONNECTIONS
 from lxml import etree
-
-from tools import sspgen
-from tools.scenarios import SCENARIOS, parameter_sets
-from tools.ssp import COMPONENTS, CONNECTIONS, SspError, extract_archive, read_system
 
 SSP = sspgen.SSP_FOLDER
 

@@ -3,19 +3,18 @@ import argparse
 import json
 import sys
 
-from components.robots import ROBOTS
-
-from .calibrate import main as calibrate_main
-from .compare import main as compare_main
-from .environment import environment_lines
-from .hosts import HOSTS
-from .interrupt import EXIT_CODES as SIGNAL_EXIT_CODES
-from .master import MasterError
-from .resultfolder import FolderError
-from .run import OUTPUTS, RunError, build_all, exit_code, parse_overrides, run
-from .scenarios import SCENARIOS
-from .ssp import SspError
-from .thrust_margin import MARGINS, experiment
+from fwmav.components.robots import ROBOTS
+from fwmav.tools.analysis.compare import main as compare_main
+from fwmav.tools.cosim.environment import environment_lines
+from fwmav.tools.cosim.hosts import HOSTS
+from fwmav.tools.cosim.interrupt import EXIT_CODES as SIGNAL_EXIT_CODES
+from fwmav.tools.cosim.master import MasterError
+from fwmav.tools.experiments.calibrate import main as calibrate_main
+from fwmav.tools.experiments.resultfolder import FolderError
+from fwmav.tools.experiments.run import OUTPUTS, RunError, build_all, exit_code, parse_overrides, run
+from fwmav.tools.experiments.scenarios import SCENARIOS
+from fwmav.tools.experiments.thrust_margin import MARGINS, experiment
+from fwmav.tools.ssp import SspError
 
 
 def main(argv=None):

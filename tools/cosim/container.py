@@ -15,9 +15,9 @@ import shutil
 import time
 from pathlib import Path
 
-from .hosts import _Run, base_step_of, output_columns
-from .master import MasterError
-from .recording import STATUS_COMPLETED, STATUS_ERROR, STATUS_SAFETY_CUTOFF
+from fwmav.tools.cosim.hosts import _Run, base_step_of, output_columns
+from fwmav.tools.cosim.master import MasterError
+from fwmav.tools.cosim.recording import STATUS_COMPLETED, STATUS_ERROR, STATUS_SAFETY_CUTOFF
 
 
 def describe(system, step_size, overrides=None):

@@ -8,11 +8,9 @@ stretch (for the wingbeat analysis). Nothing in it grows with the length of the 
 import math
 
 import numpy as np
-
-from components.controller import CUTOFF_REASONS
-
-from .recording import STATUS_COMPLETED, STATUS_SAFETY_CUTOFF, Result
-from .wingbeat import roll_pitch_deg
+from fwmav.components.controller import CUTOFF_REASONS
+from fwmav.tools.analysis.wingbeat import roll_pitch_deg
+from fwmav.tools.cosim.recording import STATUS_COMPLETED, STATUS_SAFETY_CUTOFF, Result
 
 STATUS_FELL = "fell"
 STATUS_GROUNDED = "grounded"

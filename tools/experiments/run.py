@@ -11,19 +11,20 @@ import sys
 from pathlib import Path
 
 import numpy as np
-
-from components.robots import robobee
-
-from .build import ROOT, build_fmus
-from .interrupt import EXIT_CODES as SIGNAL_EXIT_CODES
-from .interrupt import stop_on_signals
-from .master import Master, MasterError
-from .metrics import STATUS_FELL, STATUS_GROUNDED, FlightFigures, summarize
-from .recording import STATUS_ERROR, STATUS_INTERRUPTED, STATUS_RUNNING, STATUS_SAFETY_CUTOFF, Recorder
-from .resultfolder import ResultFolder
-from .scenarios import SCENARIOS
-from .ssp import COMPONENTS, SspError, open_system, pack_archive, repack
-from .wingbeat import flight_window, oscillation, plot_wingbeats, window_rows
+from fwmav.components.robots import robobee
+from fwmav.tools.analysis.metrics import STATUS_FELL, STATUS_GROUNDED, FlightFigures, summarize
+from fwmav.tools.analysis.wingbeat import flight_window, oscillation, plot_wingbeats, window_rows
+from fwmav.tools.build import ROOT, build_fmus
+from fwmav.tools.cosim.interrupt import EXIT_CODES as SIGNAL_EXIT_CODES
+from fwmav.tools.cosim.interrupt import stop_on_signals
+from fwmav.tools.cosim.master import Master, MasterError
+from fwmav.tools.cosim.recording import STATUS_ERROR, STATUS_INTERRUPTED, STATUS_RUNNING, STATUS_SAFETY_CUTOFF, Recorder
+from fwmav.tools.experiments.resultfolder import ResultFolder
+from fwmav.tools.experiments.scenarios import SCENARIOS
+from fwmav.tools.ssp import SspError
+from fwmav.tools.ssp.archive import repack
+from fwmav.tools.ssp.structure import open_system
+from fwmav.tools.ssp.write import COMPONENTS, pack_archive
 
 STOP_SIGNALS = ("controller.safety_cutoff",)
 EXIT_CODES = {"completed": 0, STATUS_ERROR: 1, STATUS_SAFETY_CUTOFF: 3, STATUS_FELL: 4, STATUS_GROUNDED: 5}
@@ -97,7 +98,7 @@ def run(target, out=None, stop_time=None, overrides=None, build_dir="build", bas
 
     Raises RunError, SspError, MasterError or FolderError, naming what is wrong, for a run that
     cannot start; the result folder is then untouched."""
-    from . import hosts
+    from fwmav.tools.cosim import hosts
     if host not in hosts.HOSTS:
         raise RunError(f"unknown host {host!r} (hosts: {', '.join(hosts.HOSTS)})")
     if host != "fmpy" and (base_step is not None or record_every != 1):
@@ -149,7 +150,7 @@ def run(target, out=None, stop_time=None, overrides=None, build_dir="build", bas
         if scenario is None:
             summary["robot"] = _robot_of(system)
         _write_json(folder.path / "summary.json", summary)
-        from .figure import plot
+        from fwmav.tools.analysis.figure import plot
         with np.errstate(over="ignore", invalid="ignore"):      # a diverged flight is drawn as it is
             plot(result, summary, folder.path / "figure.png")
             plot_wingbeats(rows, result.columns, summary, wingbeat_hz, folder.path / "wingbeats.png")
@@ -160,11 +161,11 @@ def run(target, out=None, stop_time=None, overrides=None, build_dir="build", bas
 def _run_elsewhere(host, archive, system, workdir, stop, overrides, recorder, request, bar):
     """ecos and libcosim read the archive themselves, so overrides go into a copy of it; the
     container takes them as start values."""
-    from . import hosts
+    from fwmav.tools.cosim import hosts
     if overrides and host != "container":
         archive = repack(archive, Path(workdir) / "with-overrides.ssp", overrides)
     if host == "container":
-        from .container import run_container
+        from fwmav.tools.cosim.container import run_container
         return run_container(system, workdir, stop, STOP_SIGNALS, bar, overrides, recorder, request)
     run_host = hosts.run_ecos if host == "ecos" else hosts.run_libcosim
     return run_host(archive, system, stop, STOP_SIGNALS, bar, recorder, request)

@@ -12,9 +12,14 @@ from ctypes import byref, c_double
 from math import isfinite
 
 from fmpy import read_model_description
-
-from .master import NANOSECONDS, MasterError, schedule
-from .recording import STATUS_COMPLETED, STATUS_ERROR, STATUS_INTERRUPTED, STATUS_SAFETY_CUTOFF, Recorder
+from fwmav.tools.cosim.master import NANOSECONDS, MasterError, schedule
+from fwmav.tools.cosim.recording import (
+    STATUS_COMPLETED,
+    STATUS_ERROR,
+    STATUS_INTERRUPTED,
+    STATUS_SAFETY_CUTOFF,
+    Recorder,
+)
 
 HOSTS = ("fmpy", "ecos", "libcosim", "container")
 

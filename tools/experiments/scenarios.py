@@ -12,9 +12,8 @@ sets too, with the default flight of `components.robots.FLIGHT`.
 """
 from dataclasses import dataclass, field
 
-from components.robots import ROBOTS, with_flapping_wings
-
-from .calibrate import calibrated_map
+from fwmav.components.robots import ROBOTS, with_flapping_wings
+from fwmav.tools.experiments.calibrate import calibrated_map
 
 
 @dataclass(frozen=True)

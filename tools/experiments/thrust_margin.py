@@ -18,12 +18,10 @@ from math import sqrt
 from pathlib import Path
 
 import numpy as np
-
-from components.actuation import SATURATE_CLIP, SATURATE_KEEP_TORQUE
-from components.plant import G
-
-from .run import run
-from .scenarios import SCENARIOS
+from fwmav.components.actuation import SATURATE_CLIP, SATURATE_KEEP_TORQUE
+from fwmav.components.plant import G
+from fwmav.tools.experiments.run import run
+from fwmav.tools.experiments.scenarios import SCENARIOS
 
 MARGINS = (1.02, 1.03, 1.04, 1.05, 1.1, 1.2, 1.3, 1.5, 2.0)     # maximum lift / weight
 SCENARIO = "beeplus-hover"

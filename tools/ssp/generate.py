@@ -1,7 +1,7 @@
 """Regenerate `ssp/` (SystemStructure.ssd, every parameter set, the calibrations) from the code.
 
-    python -m tools.sspgen          # rewrite ssp/
-    python -m tools.sspgen --check  # exit 1 if ssp/ differs from what the code gives
+    python -m fwmav.tools.ssp.generate          # rewrite ssp/
+    python -m fwmav.tools.ssp.generate --check  # exit 1 if ssp/ differs from what the code gives
 
 The committed files are what other FMI hosts read; this keeps them in step with
 `components/robots.py` and `tools/scenarios.py`. The calibrations come first: the flapping
@@ -13,12 +13,12 @@ import sys
 import tempfile
 from pathlib import Path
 
-from components.robots import ROBOTS, with_flapping_wings
+from fwmav.components.robots import ROBOTS, with_flapping_wings
+from fwmav.tools.build import ROOT, build_fmus
+from fwmav.tools.experiments.calibrate import calibrate, write_calibration
+from fwmav.tools.experiments.scenarios import SCENARIOS, parameter_sets
 
-from .build import ROOT, build_fmus
-from .calibrate import calibrate, write_calibration
-from .scenarios import SCENARIOS, parameter_sets
-from .ssp import write_ssp_folder
+from .write import write_ssp_folder
 
 SSP_FOLDER = ROOT / "ssp"
 DEFAULT_SET = "robobee-hover"
@@ -54,7 +54,7 @@ def main(argv=None):
         generate(Path(tmp) / "ssp", fmu_dir)
         stale = differences(SSP_FOLDER, Path(tmp) / "ssp")
         for path in stale:
-            print(f"ssp/{path} is out of date: run python -m tools.sspgen", file=sys.stderr)
+            print(f"ssp/{path} is out of date: run python -m fwmav.tools.ssp.generate", file=sys.stderr)
         return 1 if stale else 0
 
 

@@ -6,11 +6,10 @@ reads the values its sources published after the previous tick, then all step. T
 (tests/test_rig.py), and benchmarks/rig_speed.py times the two against each other.
 """
 import numpy as np
-
-from components.actuation import Actuation
-from components.controller import Controller
-from components.mocap import MotionCapture
-from components.plant import Plant
+from fwmav.components.actuation import Actuation
+from fwmav.components.controller import Controller
+from fwmav.components.mocap import MotionCapture
+from fwmav.components.plant import Plant
 
 BASE = 0.0005                      # s, the controller's, the driver's and the plant's step
 

@@ -33,11 +33,17 @@ from fmpy.fmi2 import (
     printLogMessage,
 )
 from fmpy.logging import addLoggerProxy
-
-from components.parameters import FMI_INTEGER_MAX, FMI_INTEGER_MIN
-
-from .recording import STATUS_COMPLETED, STATUS_ERROR, STATUS_INTERRUPTED, STATUS_SAFETY_CUTOFF, Recorder, Result
-from .ssp import SspError, extract_fmu
+from fwmav.components.parameters import FMI_INTEGER_MAX, FMI_INTEGER_MIN
+from fwmav.tools.cosim.recording import (
+    STATUS_COMPLETED,
+    STATUS_ERROR,
+    STATUS_INTERRUPTED,
+    STATUS_SAFETY_CUTOFF,
+    Recorder,
+    Result,
+)
+from fwmav.tools.ssp import SspError
+from fwmav.tools.ssp.archive import extract_fmu
 
 NANOSECONDS = 1_000_000_000
 MIN_BASE_STEP_NS = 1_000            # 1 us: a finer base step is a typo or a step size that is not a multiple

@@ -1,0 +1,122 @@
+"""Writing the rig's SSP files: the system structure, the parameter sets, self-contained archives."""
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from fwmav.components import actuation, controller, mocap, plant
+from fwmav.components.parameters import BASE_UNITS
+
+from . import NS, q, ssv_path
+
+# component name in the system -> (FMU model identifier, its parameter declarations)
+COMPONENTS = {
+    "plant": ("Plant", plant.PARAMETERS),
+    "actuation": ("Actuation", actuation.PARAMETERS),
+    "mocap": ("Mocap", mocap.PARAMETERS),
+    "controller": ("Controller", controller.PARAMETERS),
+}
+
+# (from component, from variable, to component, to variable): the rig's wiring
+CONNECTIONS = (
+    [("plant", f"r{i}", "mocap", f"r{i}") for i in (1, 2, 3)]
+    + [("plant", f"q{i}", "mocap", f"q{i}") for i in (0, 1, 2, 3)]
+    + [("mocap", f"r{i}_meas", "controller", f"r{i}") for i in (1, 2, 3)]
+    + [("mocap", f"v{i}_est", "controller", f"v{i}") for i in (1, 2, 3)]
+    + [("mocap", f"q{i}_meas", "controller", f"q{i}") for i in (0, 1, 2, 3)]
+    + [("mocap", f"w{i}_est", "controller", f"w{i}") for i in (1, 2, 3)]
+    + [("controller", "f", "actuation", "f")]
+    + [("controller", f"tau{i}", "actuation", f"tau{i}") for i in (1, 2, 3)]
+    + [("actuation", f"a{i}", "plant", f"a{i}") for i in (1, 2, 3, 4)]
+    + [("actuation", f"u{i}", "plant", f"u{i}") for i in (1, 2, 3, 4)]
+)
+
+
+
+def write_parameter_set(path, set_name, declared, values):
+    """One component's parameter values as an .ssv file."""
+    root = ET.Element(q("ssv", "ParameterSet"), version="1.0", name=set_name)
+    parameters = ET.SubElement(root, q("ssv", "Parameters"))
+    for p in declared:
+        node = ET.SubElement(parameters, q("ssv", "Parameter"), name=p.name)
+        if p.integer:
+            ET.SubElement(node, q("ssv", "Integer"), value=str(int(values[p.name])))
+        else:
+            ET.SubElement(node, q("ssv", "Real"), value=repr(float(values[p.name])))
+    _write(root, path)
+
+
+def write_system_structure(path, connectors, parameter_set, step_sizes, stop_time):
+    """The .ssd: components with their connectors, bindings and step-size hints; connections.
+
+    connectors: {component: [(name, kind, unit)]}, from the FMUs' model descriptions.
+    """
+    root = ET.Element(q("ssd", "SystemStructureDescription"), version="1.0", name="fwmav")
+    system = ET.SubElement(root, q("ssd", "System"), name="rig")
+    elements = ET.SubElement(system, q("ssd", "Elements"))
+    for name, (identifier, _) in COMPONENTS.items():
+        component = ET.SubElement(elements, q("ssd", "Component"), name=name,
+                                  type="application/x-fmu-sharedlibrary", source=f"resources/{identifier}.fmu")
+        nodes = ET.SubElement(component, q("ssd", "Connectors"))
+        for variable, kind, unit in connectors[name]:
+            connector = ET.SubElement(nodes, q("ssd", "Connector"), name=variable, kind=kind)
+            ET.SubElement(connector, q("ssc", "Real"), unit=unit)
+        bindings = ET.SubElement(component, q("ssd", "ParameterBindings"))
+        ET.SubElement(bindings, q("ssd", "ParameterBinding"), source=ssv_path(parameter_set, name))
+        annotations = ET.SubElement(component, q("ssd", "Annotations"))
+        annotation = ET.SubElement(annotations, q("ssc", "Annotation"), type="com.opensimulationplatform")
+        ET.SubElement(annotation, q("osp", "StepSizeHint"), value=repr(step_sizes[name]))
+    connections = ET.SubElement(system, q("ssd", "Connections"))
+    for a, x, b, y in CONNECTIONS:
+        ET.SubElement(connections, q("ssd", "Connection"), startElement=a, startConnector=x,
+                      endElement=b, endConnector=y)
+    units = ET.SubElement(root, q("ssd", "Units"))
+    for unit in sorted({unit for c in connectors.values() for _, _, unit in c}):
+        node = ET.SubElement(units, q("ssc", "Unit"), name=unit)
+        ET.SubElement(node, q("ssc", "BaseUnit"), {k: str(e) for k, e in BASE_UNITS[unit].items()})
+    ET.SubElement(root, q("ssd", "DefaultExperiment"), startTime="0.0", stopTime=repr(stop_time))
+    _write(root, path)
+
+
+def _write(root, path):
+    ET.indent(root)
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(path).write_bytes(ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n")
+
+
+def write_ssp_folder(folder, fmu_dir, parameter_sets, default_set, stop_time):
+    """Write SystemStructure.ssd (binding `default_set`) and every parameter set into `folder`."""
+    from fmpy import read_model_description
+
+    connectors = {}
+    for name, (identifier, _) in COMPONENTS.items():
+        description = read_model_description(str(Path(fmu_dir) / f"{identifier}.fmu"))
+        connectors[name] = [(v.name, v.causality, v.unit or "1") for v in description.modelVariables
+                            if v.causality in ("input", "output")]
+    folder = Path(folder)
+    for set_name, values in parameter_sets.items():
+        for name, (_, declared) in COMPONENTS.items():
+            write_parameter_set(folder / ssv_path(set_name, name), set_name, declared, values[name])
+    steps = {name: parameter_sets[default_set][name]["period"] for name in COMPONENTS}
+    write_system_structure(folder / "SystemStructure.ssd", connectors, default_set, steps, stop_time)
+
+
+def pack_archive(archive, ssp_folder, fmu_dir, parameter_set, parameters, stop_time):
+    """A self-contained .ssp: the .ssd bound to `parameter_set`, its .ssv files, the four FMUs."""
+    ssp_folder = Path(ssp_folder)
+    tree = ET.parse(ssp_folder / "SystemStructure.ssd")
+    root = tree.getroot()
+    for component in root.iter(q("ssd", "Component")):
+        name = component.get("name")
+        component.find("ssd:ParameterBindings/ssd:ParameterBinding", NS).set("source", ssv_path(parameter_set, name))
+        hint = component.find("ssd:Annotations/ssc:Annotation/osp:StepSizeHint", NS)
+        hint.set("value", repr(parameters[name]["period"]))
+    root.find("ssd:DefaultExperiment", NS).set("stopTime", repr(stop_time))
+    Path(archive).parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as z:
+        ET.indent(root)
+        z.writestr("SystemStructure.ssd", ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n")
+        for name, (identifier, _) in COMPONENTS.items():
+            z.write(ssp_folder / ssv_path(parameter_set, name), ssv_path(parameter_set, name))
+            z.write(Path(fmu_dir) / f"{identifier}.fmu", f"resources/{identifier}.fmu")
+
+
