@@ -11,6 +11,8 @@ import zipfile
 import pytest
 from fmpy import extract
 from fwmav.tools import ssp
+from fwmav.tools.ssp import archive as zips
+from fwmav.tools.ssp import structure
 from fwmav.tools.cli import main
 from fwmav.tools.ssp import SspError
 from fwmav.tools.ssp.archive import extract_archive, extract_fmu, repack
@@ -90,7 +92,7 @@ def test_a_valid_archive_reads_as_it_did(build_dir, tmp_path):
     assert (system.connections, system.stop_time, system.parameter_set) == \
         (before.connections, before.stop_time, before.parameter_set)
     plant = system.components[0]
-    assert plant.fmu == (tmp_path / "work" / ssp.ARCHIVE_FOLDER / "resources" / "Plant.fmu").resolve()
+    assert plant.fmu == (tmp_path / "work" / structure.ARCHIVE_FOLDER / "resources" / "Plant.fmu").resolve()
     assert plant.fmu_label == f"{archive}: member resources/Plant.fmu"
 
 
@@ -117,7 +119,7 @@ def test_a_component_name_that_is_not_an_identifier_is_refused_and_nothing_escap
     assert not (name and (work / name).exists()) and not (tmp_path / "escaped-absolute").exists()
     assert not (tmp_path.parent / "escaped-by-name").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["edited.ssp", "work"]
-    assert [p.name for p in work.iterdir()] == [ssp.ARCHIVE_FOLDER]
+    assert [p.name for p in work.iterdir()] == [structure.ARCHIVE_FOLDER]
 
 
 def test_a_component_name_that_climbs_out_is_refused_by_the_command_line(build_dir, tmp_path, capsys):
@@ -324,7 +326,7 @@ MIB = 1 << 20
 
 
 def test_a_member_over_the_size_limit_is_refused_before_it_is_read(tmp_path, monkeypatch):
-    monkeypatch.setattr(ssp, "MAX_MEMBER_BYTES", 64 * 1024)
+    monkeypatch.setattr(zips, "MAX_MEMBER_BYTES", 64 * 1024)
     archive = zip_of(tmp_path / "big.ssp", {SSD: b"<x/>", "resources/Big.fmu": bytes(MIB)})
     folder = tmp_path / "folder"
     with pytest.raises(SspError) as caught:
@@ -335,7 +337,7 @@ def test_a_member_over_the_size_limit_is_refused_before_it_is_read(tmp_path, mon
 
 def test_a_member_whose_header_understates_its_size_is_cut_at_that_size(tmp_path, monkeypatch):
     """The sizes are counted on the bytes read: a member that declares 1000 bytes yields no more."""
-    monkeypatch.setattr(ssp, "MAX_MEMBER_BYTES", 64 * 1024)
+    monkeypatch.setattr(zips, "MAX_MEMBER_BYTES", 64 * 1024)
     archive = zip_of(tmp_path / "liar.ssp", {SSD: b"<x/>", "resources/Big.fmu": bytes(MIB)})
     data = bytearray(archive.read_bytes())
     with zipfile.ZipFile(archive) as z:
@@ -355,7 +357,7 @@ def test_a_member_whose_header_understates_its_size_is_cut_at_that_size(tmp_path
 
 
 def test_the_members_together_over_the_total_limit_are_refused(tmp_path, monkeypatch):
-    monkeypatch.setattr(ssp, "MAX_TOTAL_BYTES", 3 * MIB // 2)
+    monkeypatch.setattr(zips, "MAX_TOTAL_BYTES", 3 * MIB // 2)
     archive = zip_of(tmp_path / "two.ssp", {SSD: b"<x/>", "resources/A.fmu": bytes(MIB), "resources/B.fmu": bytes(MIB)})
     with pytest.raises(SspError, match=re.escape(f"{archive}: {2 * MIB + 4} bytes in all, more than the limit of")):
         extract_archive(archive, tmp_path / "folder")
@@ -363,14 +365,14 @@ def test_the_members_together_over_the_total_limit_are_refused(tmp_path, monkeyp
 
 
 def test_too_many_members_are_refused(tmp_path, monkeypatch):
-    monkeypatch.setattr(ssp, "MAX_MEMBERS", 3)
+    monkeypatch.setattr(zips, "MAX_MEMBERS", 3)
     archive = zip_of(tmp_path / "many.ssp", {f"m{i}": b"" for i in range(4)})
     with pytest.raises(SspError, match=re.escape(f"{archive}: 4 members, more than the limit of 3")):
         extract_archive(archive, tmp_path / "folder")
 
 
 def test_an_xml_member_over_its_limit_is_refused(build_dir, tmp_path, monkeypatch):
-    monkeypatch.setattr(ssp, "MAX_XML_BYTES", 4096)
+    monkeypatch.setattr(zips, "MAX_XML_BYTES", 4096)
     archive = relative(original(build_dir))
     message = refused(archive, tmp_path / "work")
     assert re.fullmatch(rf"{re.escape(str(archive))}: member {SSD}: \d+ bytes, more than the limit of 4096", message)
@@ -397,14 +399,14 @@ def test_repack_changes_the_bound_values_and_keeps_every_other_member(build_dir,
 
 
 def test_repack_refuses_an_xml_member_over_its_limit(build_dir, tmp_path, monkeypatch):
-    monkeypatch.setattr(ssp, "MAX_XML_BYTES", 4096)
+    monkeypatch.setattr(zips, "MAX_XML_BYTES", 4096)
     with pytest.raises(SspError, match=rf"member {SSD}: \d+ bytes, more than the limit of 4096$"):
         repack(original(build_dir), tmp_path / "repacked.ssp", {"plant.m": 8e-5})
     assert not (tmp_path / "repacked.ssp").exists()
 
 
 def test_repack_refuses_an_fmu_over_the_member_limit(build_dir, tmp_path, monkeypatch):
-    monkeypatch.setattr(ssp, "MAX_MEMBER_BYTES", 100_000)
+    monkeypatch.setattr(zips, "MAX_MEMBER_BYTES", 100_000)
     with pytest.raises(SspError, match=r"member resources/Plant.fmu: \d+ bytes, more than the limit of 100000$"):
         repack(original(build_dir), tmp_path / "repacked.ssp", {"plant.m": 8e-5})
 

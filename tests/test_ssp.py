@@ -4,7 +4,8 @@ import zipfile
 import pytest
 from fmpy.ssp.ssd import validate_tree
 from fwmav.tools.experiments.scenarios import SCENARIOS, parameter_sets
-from fwmav.tools.ssp import SspError, sspgen
+from fwmav.tools.ssp import SspError
+from fwmav.tools.ssp import generate as sspgen
 from fwmav.tools.ssp.archive import extract_archive
 from fwmav.tools.ssp.structure import read_system
 from fwmav.tools.ssp.write import COMPONENTS, CONNECTIONS

@@ -6,7 +6,8 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from . import NS, VALUE_TAGS, SspError, q, shown, unsafe_path
-from .archive import MAX_XML_BYTES, extract_archive, member_label
+from . import archive
+from .archive import extract_archive, member_label
 
 ARCHIVE_FOLDER = "archive"          # open_system extracts an .ssp into workdir/ARCHIVE_FOLDER
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
@@ -36,8 +37,8 @@ def _xml_root(path, where, missing):
     if not path.is_file():
         raise SspError(f"{where}: {missing}")
     size = path.stat().st_size
-    if size > MAX_XML_BYTES:
-        raise SspError(f"{where}: {size} bytes, more than the limit of {MAX_XML_BYTES} for an XML file")
+    if size > archive.MAX_XML_BYTES:
+        raise SspError(f"{where}: {size} bytes, more than the limit of {archive.MAX_XML_BYTES} for an XML file")
     try:
         return ET.parse(path).getroot()
     except (ET.ParseError, ValueError) as error:
