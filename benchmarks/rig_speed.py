@@ -18,7 +18,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-from fwmav.tools.cosim.inprocess import BASE, fly_in_process
+
+from fwmav.tools.cosim.inprocess import fly_in_process
 from fwmav.tools.cosim.master import Master
 from fwmav.tools.experiments.run import build_all, run
 from fwmav.tools.experiments.scenarios import SCENARIOS
@@ -58,11 +59,12 @@ def main():
             summary, _ = run(SCENARIO, out=Path(tmp) / host, build_dir=tmp, host=host)
             host_walls[host] = (summary["wall_time_s"], summary["status"])
     fmi, direct = min(fmi_times), min(direct_times)
-    print(f"{SCENARIO}, {stop:g} s of flight, {round(stop / BASE)} base ticks, best of {args.repeat}:")
+    ticks = round(stop / 0.0005)                         # base ticks of 0.5 ms
+    print(f"{SCENARIO}, {stop:g} s of flight, {ticks} base ticks, best of {args.repeat}:")
     print(f"  four-FMU rig (fmpy master):   wall {fmi:6.2f} s   real-time factor {stop / fmi:5.1f}"
-          f"   {1e6 * fmi / (stop / BASE):5.1f} us/tick")
+          f"   {1e6 * fmi / ticks:5.1f} us/tick")
     print(f"  components in-process, no FMI: wall {direct:6.2f} s   real-time factor {stop / direct:5.1f}"
-          f"   {1e6 * direct / (stop / BASE):5.1f} us/tick")
+          f"   {1e6 * direct / ticks:5.1f} us/tick")
     print(f"  FMI boundary cost: {fmi / direct:.2f} x the in-process time")
     print(f"  largest difference in a plant state between the two flights: "
           f"{np.max(np.abs(fmi_states - direct_states)):.3g}")

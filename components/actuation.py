@@ -15,6 +15,7 @@ from math import cos, inf, isfinite, pi, sin
 import numpy as np
 
 from .parameters import Parameter, check, matrix, matrix_parameters
+from .registry import Component, Port, register
 
 LAYOUT_BIMORPHS = 0
 LAYOUT_UNIMORPHS = 1
@@ -55,6 +56,17 @@ class Actuation:
         self.layout = p["drive_layout"]
         self.omega = 2 * pi * p["frequency"]
         self.G, self.U_max = p["G"], p["U_max"]
+        self.sample(0.0, (0.0, 0.0, 0.0, 0.0))          # the outputs for the inputs' start values
+
+    def sample(self, t, wrench):
+        """The registry's interface: the channels and voltages at t (s) for the wrench (f, tau1..3)."""
+        a, saturated = self.channels(wrench)
+        u, clipped = self.voltages(a, t)
+        self.last = (*a, *u, 1.0 if saturated or clipped else 0.0)
+
+    def outputs(self):
+        """(a1..a4, u1..u4, saturated) of the last sample."""
+        return self.last
 
     def channels(self, wrench):
         """Command channels a (4) for the wrench (f, tau1, tau2, tau3), and whether they saturated."""
@@ -118,3 +130,14 @@ class Actuation:
         U = self.U_max
         clipped = abs(u1) > U or abs(u2) > U
         return [min(max(u1, -U), U), min(max(u2, -U), U), 0.0, 0.0], clipped
+
+
+register(Component(
+    "actuation", "Actuation", "Force/torque to actuator map with channel limits, and the piezo driver's waveforms",
+    Actuation, PARAMETERS,
+    inputs=(Port("f", "N", "commanded thrust along b3"),
+            *(Port(f"tau{i}", "N.m", f"commanded torque about b{i}") for i in (1, 2, 3))),
+    outputs=(*(Port(f"a{i}", "1", f"command channel {i} after limits (rad for RoboBee, V for Bee+)") for i in (1, 2, 3, 4)),
+             *(Port(f"u{i}", "V", f"drive voltage of actuator {i}, held between driver samples") for i in (1, 2, 3, 4)),
+             Port("saturated", "1", "1 when a channel or a voltage was limited at the last sample, else 0")),
+    sampled=True))

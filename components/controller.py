@@ -19,6 +19,7 @@ from math import cos, isfinite, sin, sqrt
 from . import quaternion as quat
 from .parameters import Parameter, check
 from .plant import G
+from .registry import Component, Port, register
 
 CUTOFF_NONE = 0
 CUTOFF_BOX = 1
@@ -172,6 +173,15 @@ class Controller:
                        -K1[2] * sign * qe[3] - K2[2] * w[2])
         return self.wrench
 
+    def sample(self, t, measured):
+        """The registry's interface: one update at t (s) from the measured (r, v, q, w)."""
+        self.update(t, measured[0:3], measured[3:6], measured[6:10], measured[10:13])
+
+    def outputs(self):
+        """(f, tau1..3, rd1..3, safety_cutoff, cutoff_reason)."""
+        cut = self.cutoff
+        return (*self.wrench, *self.rd, 1.0 if cut else 0.0, float(cut))
+
     def _safety(self, r, q):
         h, box = self.hover, self.box
         if abs(r[0] - h[0]) > box[0] or abs(r[1] - h[1]) > box[1] or r[2] > box[2]:
@@ -194,3 +204,21 @@ def desired_attitude(fa, psi):
     b1 = (b1[0] / n1, b1[1] / n1, b1[2] / n1)
     b2 = (b3[1] * b1[2] - b3[2] * b1[1], b3[2] * b1[0] - b3[0] * b1[2], b3[0] * b1[1] - b3[1] * b1[0])
     return quat.from_matrix(((b1[0], b2[0], b3[0]), (b1[1], b2[1], b3[1]), (b1[2], b2[2], b3[2])))
+
+
+AXES = (1, 2, 3)
+register(Component(
+    "controller", "Controller",
+    "EQ08-EQ14 attitude and position controller with its reference and safety supervisor",
+    Controller, PARAMETERS,
+    inputs=(*(Port(f"r{i}", "m", f"measured position, n{i}") for i in AXES),
+            *(Port(f"v{i}", "m/s", f"estimated velocity, n{i}") for i in AXES),
+            *(Port(f"q{i}", "1", f"measured attitude quaternion, component {i}", 1.0 if i == 0 else 0.0)
+              for i in (0, 1, 2, 3)),
+            *(Port(f"w{i}", "rad/s", f"estimated angular velocity, b{i}") for i in AXES)),
+    outputs=(Port("f", "N", "commanded thrust along b3"),
+             *(Port(f"tau{i}", "N.m", f"commanded torque about b{i}") for i in AXES),
+             *(Port(f"rd{i}", "m", f"reference position, n{i}") for i in AXES),
+             Port("safety_cutoff", "1", "1 once the supervisor has cut the power (latched), else 0"),
+             Port("cutoff_reason", "1", "0 none, 1 left the safety box, 2 tilted past the limit")),
+    sampled=True))

@@ -13,6 +13,7 @@ import numpy as np
 
 from . import quaternion as quat
 from .parameters import Parameter, check
+from .registry import Component, Port, register
 
 PARAMETERS = (
     Parameter("sigma_r", "m", "position noise, standard deviation per axis", minimum=0.0),
@@ -103,3 +104,27 @@ class MotionCapture:
         self.v = tuple(self.position_filter.update(self.r))
         dq = self.attitude_filter.update(self.q)
         self.w = tuple(2.0 * x for x in quat.multiply(quat.conjugate(self.q), dq)[1:])
+
+    def sample(self, t, pose):
+        """The registry's interface: one frame of the true pose (r1..r3, q0..q3)."""
+        self.frame(pose[:3], pose[3:])
+
+    def outputs(self):
+        """(r1..r3_meas, q0..q3_meas, v1..v3_est, w1..w3_est, dropout)."""
+        return (*self.r, *self.q, *self.v, *self.w, 1.0 if self.dropout else 0.0)
+
+
+AXES = (1, 2, 3)
+register(Component(
+    "mocap", "Mocap", "Motion capture of the true pose, with latency, seeded noise and low-pass derivative filters",
+    MotionCapture, PARAMETERS,
+    inputs=(*(Port(f"r{i}", "m", f"true position, n{i}") for i in AXES),
+            *(Port(f"q{i}", "1", f"true attitude quaternion, component {i}", 1.0 if i == 0 else 0.0)
+              for i in (0, 1, 2, 3))),
+    outputs=(*(Port(f"r{i}_meas", "m", f"measured position, n{i}") for i in AXES),
+             *(Port(f"q{i}_meas", "1", f"measured attitude quaternion, component {i} (sign-continuous)")
+               for i in (0, 1, 2, 3)),
+             *(Port(f"v{i}_est", "m/s", f"estimated velocity, n{i}") for i in AXES),
+             *(Port(f"w{i}_est", "rad/s", f"estimated angular velocity, b{i}") for i in AXES),
+             Port("dropout", "1", "1 when the last frame was missed and the previous one is held, else 0")),
+    sampled=True))

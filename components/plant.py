@@ -22,6 +22,7 @@ from math import ceil, isfinite
 from . import quaternion as quat
 from . import wings
 from .parameters import Parameter, check, matrix, matrix_parameters
+from .registry import Component, Port, register
 
 G = 9.80665            # m/s^2, standard gravity
 WING_AVERAGED = 0
@@ -105,6 +106,14 @@ class Plant:
                 self._touch_down()
         self.wrench = wrenches[-1]
 
+    def advance(self, h, inputs):
+        """The registry's interface: inputs (a1..a4, u1..u4) held over h seconds."""
+        self.step(inputs[0:4], inputs[4:8], h)
+
+    def outputs(self):
+        """(r1..r3, v1..v3, q0..q3, w1..w3, airborne)."""
+        return (*self.state, 0.0 if self.on_table else 1.0)
+
     def _lifts_off(self):
         """Whether the wings' force, seen in the inertial frame, lifts the robot off the table."""
         F1, F2, F3 = self.wrench[:3]
@@ -165,3 +174,19 @@ class Plant:
         s = [x + c * (a + 2.0 * (b + e) + g) for x, a, b, e, g in zip(s, k1, k2, k3, k4)]
         s[6:10] = quat.normalize(s[6:10])
         self.state = s
+
+
+AXES = (1, 2, 3)
+register(Component(
+    "plant", "Plant",
+    "Rigid body of a flapping-wing robot on a table, with stroke-averaged (level 0) or flapping (level 1) wings",
+    Plant, PARAMETERS,
+    inputs=(*(Port(f"a{i}", "1", f"wing command channel {i} (rad for RoboBee, V for Bee+)") for i in (1, 2, 3, 4)),
+            *(Port(f"u{i}", "V", f"drive voltage of actuator {i} (flapping-resolved wings)") for i in (1, 2, 3, 4))),
+    outputs=(*(Port(f"r{i}", "m", f"position of the centre of mass, n{i}", continuous=True) for i in AXES),
+             *(Port(f"v{i}", "m/s", f"velocity, n{i}", continuous=True) for i in AXES),
+             *(Port(f"q{i}", "1", f"attitude quaternion, component {i} (scalar first)", continuous=True)
+               for i in (0, 1, 2, 3)),
+             *(Port(f"w{i}", "rad/s", f"angular velocity in the body frame, b{i}", continuous=True) for i in AXES),
+             Port("airborne", "1", "1 while off the table, else 0")),
+    sampled=False))

@@ -26,10 +26,13 @@ from math import ceil
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement
 
-from fwmav.components.parameters import BASE_UNITS
 from pythonfmu import Fmi2Causality, Fmi2Variability, Integer, Real
 from pythonfmu import Fmi2Slave as PythonFmuSlave
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+from fwmav.components.parameters import BASE_UNITS
+from fwmav.components.registry import REGISTRY
+from fwmav.components.rig import defaults
 
 
 class RealWithUnit(Real):
@@ -41,7 +44,10 @@ class RealWithUnit(Real):
 
     def to_xml(self):
         node = super().to_xml()
-        node.find("Real").set("unit", self.unit)
+        real = node.find("Real")
+        real.set("unit", self.unit)
+        if self.start is not None:      # pythonfmu writes %.16g, which does not give the float back
+            real.set("start", repr(float(self.start)))
         return node
 
 
@@ -73,17 +79,31 @@ def _release_pythonfmu_interpreter_state(resources, model_identifier):
 
 
 class Fmi2Slave(PythonFmuSlave):
-    """Base of the wrappers. A subclass declares its variables in __init__ and implements
-    `start(parameters)` (build the component) and `step(t, h)` (advance it, write outputs)."""
+    """Base of the wrappers: a wrapper names its registry entry (`component = "plant"`), and its
+    variables, its model and its rate all come from that entry (components/registry.py)."""
+
+    component = None
+
+    def __init_subclass__(cls, **kwargs):
+        """pythonfmu 0.7.0's findClass (PySlaveInstance.cpp) releases the wrapper module's globals
+        dict, a borrowed reference, once per instantiation, and executes the wrapper's file again in
+        that dict, which defines the class again. One reference taken per definition balances it; a
+        thin wrapper, with no function holding its globals, otherwise loses its module at the second
+        instance (`module has no attribute 'Plant'`, or a crash)."""
+        super().__init_subclass__(**kwargs)
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(vars(sys.modules[cls.__module__])))
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         _release_pythonfmu_interpreter_state(self.resources, self.modelName)
         self.values = []
-        self.declared = ()
-        self.output_slices = []
         self.real_vrs, self.integer_vrs = set(), set()
         self.refusal = None
+        self.spec = REGISTRY[self.component]
+        self.description = self.spec.description
+        self.declare_parameters(self.spec.parameters, defaults(self.component))
+        self.inputs = self.declare_inputs(self.spec.inputs)
+        self.outputs = self.declare_outputs(self.spec.outputs)
 
     # -- declaring variables -------------------------------------------------------------
     def _add(self, variable, value):
@@ -108,22 +128,37 @@ class Fmi2Slave(PythonFmuSlave):
                 variable = RealWithUnit(p.name, p.unit, **kind)
             self.parameter_vr[p.name] = self._add(variable, defaults[p.name])
 
-    def declare_inputs(self, *specs):
-        """Inputs (name, unit, description, start); returns the slice of their values."""
+    def declare_inputs(self, ports):
+        """The input ports as continuous Real inputs; returns the slice of their values."""
         first = len(self.values)
-        for name, unit, description, start in specs:
-            self._add(RealWithUnit(name, unit, causality=Fmi2Causality.input, description=description,
-                                   variability=Fmi2Variability.continuous, start=start), start)
+        for port in ports:
+            self._add(RealWithUnit(port.name, port.unit, causality=Fmi2Causality.input, description=port.description,
+                                   variability=Fmi2Variability.continuous, start=port.start), port.start)
         return slice(first, len(self.values))
 
-    def declare_outputs(self, variability, *specs):
-        """Outputs (name, unit, description); returns the slice of their values."""
+    def declare_outputs(self, ports):
+        """The output ports as Real outputs, continuous or discrete; returns the slice of their values."""
         first = len(self.values)
-        for name, unit, description in specs:
-            self._add(RealWithUnit(name, unit, causality=Fmi2Causality.output, description=description,
+        for port in ports:
+            variability = Fmi2Variability.continuous if port.continuous else Fmi2Variability.discrete
+            self._add(RealWithUnit(port.name, port.unit, causality=Fmi2Causality.output, description=port.description,
                                    variability=variability), 0.0)
-        self.output_slices.append(slice(first, len(self.values)))
-        return self.output_slices[-1]
+        return slice(first, len(self.values))
+
+    # -- the model ------------------------------------------------------------------------
+    def start(self, parameters):
+        self.model = self.spec.build(parameters)
+        self.clock = SampleClock(parameters["period"]) if self.spec.sampled else None
+        self.values[self.outputs] = self.model.outputs()
+
+    def step(self, t, h):
+        model, inputs = self.model, self.values[self.inputs]
+        if self.clock is None:
+            model.advance(h, inputs)
+        else:
+            for ts in self.clock.instants(t, h):
+                model.sample(ts, inputs)
+        self.values[self.outputs] = model.outputs()
 
     # -- FMI ------------------------------------------------------------------------------
     def get_real(self, vrs):
@@ -168,8 +203,7 @@ class Fmi2Slave(PythonFmuSlave):
     def fail(self, message):
         """Log why at fmi2Error and make every output NaN."""
         self.log(message, Fmi2Status.error)
-        for outputs in self.output_slices:
-            self.values[outputs] = [float("nan")] * (outputs.stop - outputs.start)
+        self.values[self.outputs] = [float("nan")] * (self.outputs.stop - self.outputs.start)
 
     def do_step(self, current_time, step_size):
         if self.refusal:

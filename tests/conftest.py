@@ -1,6 +1,40 @@
-"""Shared fixtures: one build of the FMUs and archives per test session."""
+"""Shared fixtures: one build of the FMUs and archives per test session; the markers.
+
+`hosts`: a test that flies another FMI host (ecos, libcosim, the container). It is skipped, with
+the reason, where that host cannot be loaded here (ecos needs Debian's libtbb12); `.ci/run` runs
+them. `slow`: a test that flies whole flights or drives whole processes; `pytest -m "not slow and
+not hosts"` is the quick suite.
+"""
+import importlib
+
 import pytest
+
 from fwmav.tools.experiments.run import build_all
+
+HOST_MODULES = {"ecos": "ecospy", "libcosim": "libcosimpy.CosimExecution",
+                "container": "fmu_manipulation_toolbox.assembly"}
+
+
+def host_missing(host):
+    """Why a host cannot be loaded here, or None."""
+    try:
+        importlib.import_module(HOST_MODULES[host])
+    except (ImportError, OSError) as error:
+        return f"{host} cannot be loaded here: {error} (bash tools/setup.sh test installs the hosts and libtbb12)"
+    return None
+
+
+def pytest_runtest_setup(item):
+    marker = item.get_closest_marker("hosts")
+    if marker is None:
+        return
+    params = getattr(item, "callspec", None)
+    named = params.params.get("host") if params is not None else None
+    hosts = marker.args or HOST_MODULES if named is None else [named] if named in HOST_MODULES else []
+    for host in hosts:
+        reason = host_missing(host)
+        if reason:
+            pytest.skip(reason)
 
 
 @pytest.fixture(scope="session")

@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+
 from fwmav.components.actuation import Actuation
 from fwmav.components.robots import bee_plus, robobee
 

@@ -10,11 +10,11 @@ import zipfile
 
 import pytest
 from fmpy import extract
+
 from fwmav.tools import ssp
-from fwmav.tools.ssp import archive as zips
-from fwmav.tools.ssp import structure
 from fwmav.tools.cli import main
-from fwmav.tools.ssp import SspError
+from fwmav.tools.ssp import SspError, structure
+from fwmav.tools.ssp import archive as zips
 from fwmav.tools.ssp.archive import extract_archive, extract_fmu, repack
 from fwmav.tools.ssp.structure import open_system, read_system
 

@@ -16,6 +16,7 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
+
 from fwmav.tools.cli import main
 from fwmav.tools.cosim.master import FmuLog
 from fwmav.tools.experiments.run import run
@@ -120,6 +121,7 @@ def test_seed_high_reaches_seeds_past_an_fmi_integer_deterministically(build_dir
     assert not np.array_equal(default, high)
 
 
+@pytest.mark.hosts
 @pytest.mark.parametrize("host", ["fmpy", "ecos", "libcosim", "container"])
 def test_sigint_stops_every_host_at_a_tick_with_its_files(build_dir, tmp_path, host):
     """SIGINT from another thread 1.5 s in: the handler the run installs catches it in the main thread."""

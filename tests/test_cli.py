@@ -5,6 +5,7 @@ import shutil
 import zipfile
 
 import pytest
+
 from fwmav.components.robots import bee_plus
 from fwmav.tools.cli import main
 from fwmav.tools.experiments.run import EXIT_CODES, RunError
@@ -69,10 +70,10 @@ def test_parameter_out_of_range_is_named_before_time_0_and_nothing_is_written(ca
 
 
 def test_a_component_that_refuses_its_parameters_is_named(capsys, build_dir, tmp_path):
-    """Each value in range, but the controller's cross-check fails: its FMU refuses initialisation."""
+    """Each value in range, but the controller's cross-check fails: the pre-check builds its model."""
     err = fails(capsys, "run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path / "out"),
                 "--set", "controller.t_land=2")
-    assert "controller: refused initialisation: " in err and "t_land" in err
+    assert "robobee-hover.ssp: controller: " in err and "t_land" in err
     assert list(tmp_path.iterdir()) == []
 
 

@@ -3,6 +3,7 @@ import io
 
 import numpy as np
 import pytest
+
 from fwmav.tools.analysis.compare import CompareError, compare, load_result, main
 
 COLUMNS = ["time", "plant.r3", "plant.v3", "controller.u"]

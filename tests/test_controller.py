@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+
 from fwmav.components import quaternion as quat
 from fwmav.components.controller import CUTOFF_BOX, CUTOFF_TILT, Controller, desired_attitude, smooth_step
 from fwmav.components.plant import G

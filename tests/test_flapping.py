@@ -8,15 +8,18 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import cumulative_trapezoid, trapezoid
+
 from fwmav.components.actuation import Actuation
 from fwmav.components.plant import G, Plant
 from fwmav.components.robots import bee_plus, robobee, with_flapping_wings
 from fwmav.tools.analysis.wingbeat import amplitude_at
-from fwmav.tools.cosim.inprocess import BASE, InProcessRig
+from fwmav.tools.cosim.inprocess import InProcessRig
 from fwmav.tools.experiments.calibrate import AXES, LEVELS, mean_body_wrench, mean_wrench, sweeps
 from fwmav.tools.experiments.run import run
 from fwmav.tools.experiments.scenarios import FLAPPING_STEP, SCENARIOS
-from scipy.integrate import cumulative_trapezoid, trapezoid
+
+BASE = 0.0005        # s, the rig's base step: the driver's, the controller's and the plant's
 
 ROBOTS = {"robobee": robobee, "beeplus": bee_plus}
 
@@ -177,7 +180,7 @@ def test_halving_the_internal_step_changes_an_airborne_flight_by_less_than_the_t
     rig = InProcessRig(SCENARIOS[f"{name}-flapping"].parameters())
     rig.fly(2.5)
     fine = copy.deepcopy(rig)
-    fine.plant.dt_internal = FLAPPING_STEP / 2
+    fine.models["plant"].dt_internal = FLAPPING_STEP / 2
     coarse, finer = rig.fly(2.0), fine.fly(2.0)
     assert coarse[:, 2].min() > 0.01                              # airborne throughout
     assert np.abs(coarse[:, 0:3] - finer[:, 0:3]).max() < 1e-6

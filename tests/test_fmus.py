@@ -8,6 +8,7 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
+
 from fwmav.components import actuation, controller, mocap, plant
 from fwmav.components.robots import robobee
 from fwmav.tools.cosim.master import FmuLog

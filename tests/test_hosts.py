@@ -20,6 +20,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import Parameter, ParameterSet
+
 from fwmav.tools.analysis.compare import compare, load_result
 from fwmav.tools.cli import main
 from fwmav.tools.cosim.environment import environment_lines
@@ -56,6 +57,8 @@ def ours(build_dir, tmp_path_factory):
             for name, stop in FLIGHT_S.items()}
 
 
+@pytest.mark.hosts
+@pytest.mark.slow
 @pytest.mark.parametrize("host", ["ecos", "container"])
 @pytest.mark.parametrize("scenario", FLIGHT_S)
 def test_each_scenario_flies_in_ecos_and_in_the_container_as_in_our_master(scenario, host, ours, build_dir, tmp_path):
@@ -67,6 +70,8 @@ def test_each_scenario_flies_in_ecos_and_in_the_container_as_in_our_master(scena
     assert largest_state_difference(ours[scenario], out) <= TOLERANCE
 
 
+@pytest.mark.hosts("libcosim")
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario", FLIGHT_S)
 def test_libcosim_flies_each_scenario_as_end_of_step_publication_predicts(scenario, build_dir, tmp_path):
     stop = FLIGHT_S[scenario]
@@ -81,6 +86,8 @@ def test_libcosim_flies_each_scenario_as_end_of_step_publication_predicts(scenar
     assert relative.max() <= TOLERANCE
 
 
+@pytest.mark.hosts("libcosim")
+@pytest.mark.slow
 def test_libcosim_differs_from_our_master_by_the_mocap_publication_delay_only(ours, build_dir, tmp_path):
     """libcosim shows the mocap's frame 3 ticks (1.5 ms) later than we do: a measured, bounded difference."""
     stop = FLIGHT_S["robobee-hover"]
@@ -106,6 +113,7 @@ def test_libcosim_differs_from_our_master_by_the_mocap_publication_delay_only(ou
     assert largest_state_difference(folders["fmpy"], folders["ecos"]) <= TOLERANCE
 
 
+@pytest.mark.hosts
 @pytest.mark.parametrize("host", ["fmpy", "ecos", "libcosim", "container"])
 def test_a_changed_parameter_reaches_each_host(host, ours, build_dir, tmp_path):
     """A lower hover point changes the climb; the same override gives the same flight in every host."""
@@ -127,6 +135,7 @@ def largest_rd3(folder):
     return data[:, columns.index("controller.rd3")].max()
 
 
+@pytest.mark.hosts
 def test_a_refused_parameter_stops_the_run_before_another_host_starts(build_dir, tmp_path, capsys):
     for host in ("ecos", "libcosim", "container"):
         code = main(["run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path / host),
@@ -137,6 +146,7 @@ def test_a_refused_parameter_stops_the_run_before_another_host_starts(build_dir,
         assert not (tmp_path / host).exists()          # refused before time 0: nothing written
 
 
+@pytest.mark.hosts
 @pytest.mark.parametrize("host", ["ecos", "libcosim", "container"])
 def test_a_failure_mid_flight_stops_each_host_and_keeps_the_rows(host, build_dir, tmp_path):
     """ecos ignores a failed doStep: the failed FMU's NaN outputs stop the run all the same."""
@@ -158,6 +168,8 @@ def test_an_fmu_that_fails_publishes_nan_so_no_host_flies_on_stale_values(build_
         assert all(np.isnan(slave.getReal([vr[n] for n in ("f", "tau1", "tau2", "tau3", "rd3")])))
 
 
+@pytest.mark.hosts("ecos")
+@pytest.mark.slow
 def test_the_ecos_command_line_flies_the_archive_with_the_fwmav_env_lines(ours, build_dir, tmp_path):
     """A C++ host loads the Python FMUs given the preload and search path that `fwmav env` prints."""
     environment = dict(os.environ)
@@ -186,6 +198,7 @@ def test_the_ecos_command_line_flies_the_archive_with_the_fwmav_env_lines(ours, 
         assert difference <= 5e-7 + 1e-12, name                                    # ecos writes 6 decimals
 
 
+@pytest.mark.hosts("container")
 def test_the_container_keeps_the_safety_cutoff_of_beeplus_altitude(build_dir, tmp_path):
     summary, out = run("beeplus-altitude", out=tmp_path / "container", build_dir=build_dir, host="container")
     reference, ours = run("beeplus-altitude", out=tmp_path / "fmpy", build_dir=build_dir)

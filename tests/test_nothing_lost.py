@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 import pytest
+
 from fwmav.tools.cli import main
 from fwmav.tools.cosim.recording import BLOCK_ROWS
 

@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+
 from fwmav.components import quaternion as quat
 from fwmav.components.plant import G, Plant
 from fwmav.components.robots import bee_plus, robobee

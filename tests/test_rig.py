@@ -3,6 +3,7 @@ import json
 
 import numpy as np
 import pytest
+
 from fwmav.tools.cli import main
 from fwmav.tools.experiments.run import run
 

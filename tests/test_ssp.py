@@ -3,13 +3,14 @@ import zipfile
 
 import pytest
 from fmpy.ssp.ssd import validate_tree
+from lxml import etree
+
+from fwmav.components.registry import CONNECTIONS, REGISTRY
 from fwmav.tools.experiments.scenarios import SCENARIOS, parameter_sets
 from fwmav.tools.ssp import SspError
 from fwmav.tools.ssp import generate as sspgen
 from fwmav.tools.ssp.archive import extract_archive
 from fwmav.tools.ssp.structure import read_system
-from fwmav.tools.ssp.write import COMPONENTS, CONNECTIONS
-from lxml import etree
 
 SSP = sspgen.SSP_FOLDER
 
@@ -28,7 +29,7 @@ def test_files_validate_against_the_ssp_schemas_fmpy_ships():
 def test_every_robot_and_scenario_has_a_complete_parameter_set():
     assert set(parameter_sets()) == {"robobee", "beeplus", *SCENARIOS}
     for set_name in parameter_sets():
-        for component in COMPONENTS:
+        for component in REGISTRY:
             assert (SSP / "parameters" / set_name / f"{component}.ssv").is_file()
 
 

@@ -1,28 +1,36 @@
-"""`fwmav build`: the four FMUs from `fmus/`, each bundling `components/` in its resources as the
-package `fwmav.components`, the name it has when fwmav is installed."""
+"""`fwmav build`: one FMU per registered component, from its wrapper `fmus/<fmu>.py`, each bundling
+`components/` in its resources as the package `fwmav.components` (the name it has when fwmav is
+installed), the wrappers' base, and the component's own extra sources."""
 import shutil
 import tempfile
 from pathlib import Path
 
 from pythonfmu import FmuBuilder
 
+from fwmav.components.registry import REGISTRY
+
 ROOT = Path(__file__).resolve().parent.parent
 FMU_SOURCES = ROOT / "fmus"
 COMPONENTS = ROOT / "components"
-FMU_NAMES = ("Plant", "Actuation", "Mocap", "Controller")
 
 
-def build_fmus(out):
-    """Build every FMU into `out/fmus/`; return {name: path}."""
+def wrapper(component) -> Path:
+    """The pythonfmu script of a registered component."""
+    return component.wrapper or FMU_SOURCES / f"{component.fmu}.py"
+
+
+def build_fmus(out, components=None) -> dict[str, Path]:
+    """Build the FMU of every registered component (or of `components`) into `out/fmus/`; return
+    {model identifier: path}."""
     target = Path(out) / "fmus"
     target.mkdir(parents=True, exist_ok=True)
     built = {}
     with tempfile.TemporaryDirectory(prefix="fwmav-build-") as staging:
         package = Path(staging) / "fwmav"
         shutil.copytree(COMPONENTS, package / "components", ignore=shutil.ignore_patterns("__pycache__"))
-        for name in FMU_NAMES:
-            built[name] = Path(FmuBuilder.build_FMU(
-                FMU_SOURCES / f"{name}.py", dest=target,
-                project_files=[package, FMU_SOURCES / "fwmav_slave.py"],
+        for component in components or REGISTRY.values():
+            built[component.fmu] = Path(FmuBuilder.build_FMU(
+                wrapper(component), dest=target,
+                project_files=[package, FMU_SOURCES / "fwmav_slave.py", *component.sources],
                 needsExecutionTool=False))
     return built

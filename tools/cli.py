@@ -3,7 +3,7 @@ import argparse
 import json
 import sys
 
-from fwmav.components.robots import ROBOTS
+from fwmav.components.robots import winged_robots
 from fwmav.tools.analysis.compare import main as compare_main
 from fwmav.tools.cosim.environment import environment_lines
 from fwmav.tools.cosim.hosts import HOSTS
@@ -17,7 +17,58 @@ from fwmav.tools.experiments.thrust_margin import MARGINS, experiment
 from fwmav.tools.ssp import SspError
 
 
-def main(argv=None):
+def build(args) -> int:
+    for name, path in build_all(args.out).items():
+        print(f"{name}: {path}")
+    print(f"archives: {args.out}/ssp/{{{','.join(SCENARIOS)}}}.ssp")
+    return 0
+
+
+def list_scenarios(args) -> int:
+    width = max(map(len, SCENARIOS))
+    for s in SCENARIOS.values():
+        print(f"{s.name:<{width}}  {s.summary}")
+    return 0
+
+
+def fly(args) -> int:
+    summary, out = run(args.target, out=args.out, stop_time=args.stop_time, overrides=parse_overrides(args.set),
+                       build_dir=args.build, base_step=args.base_step, record_every=args.record_every,
+                       progress=True, host=args.host)
+    print(json.dumps(summary, indent=2))
+    print(f"results in {out}/ ({', '.join(OUTPUTS)})")
+    if summary["status"] != "completed":
+        print(f"fwmav: {summary['status']}: {summary['reason']}", file=sys.stderr)
+    return exit_code(summary)
+
+
+def compare(args) -> int:
+    return compare_main(*args.folders, tolerance=args.tolerance, show=args.show, common_times=args.common_times)
+
+
+def calibrate(args) -> int:
+    calibrate_main(args.robot, args.out or f"results/calibrate-{args.robot}", parse_overrides(args.set))
+    return 0
+
+
+def thrust_margin(args) -> int:
+    experiment(args.out, args.margins, args.build, args.flapping)
+    print(f"results in {args.out}/ (table.csv, summary.json, figure.png, one folder per flight)")
+    return 0
+
+
+def env(args) -> int:
+    for line in environment_lines():
+        print(line)
+    return 0
+
+
+HANDLERS = {"build": build, "list": list_scenarios, "run": fly, "compare": compare, "calibrate": calibrate,
+            "thrust-margin": thrust_margin, "env": env}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """The `fwmav` command; returns its exit code."""
     parser = argparse.ArgumentParser(prog="fwmav", description=__doc__)
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     # --debug also after the command (`fwmav run X --debug`); SUPPRESS keeps the one given before it
@@ -28,8 +79,8 @@ def main(argv=None):
     def command(name, help):
         return commands.add_parser(name, help=help, parents=[debug])
 
-    build = command("build", "build the four FMUs and one .ssp archive per scenario")
-    build.add_argument("--out", default="build", help="output folder (default build/)")
+    builder = command("build", "build one FMU per registered component and one .ssp archive per scenario")
+    builder.add_argument("--out", default="build", help="output folder (default build/)")
     command("list", "list the scenarios")
     go = command("run", "run a scenario or an .ssp archive")
     go.add_argument("target", metavar="SCENARIO|PATH.ssp")
@@ -50,7 +101,7 @@ def main(argv=None):
     cmp.add_argument("--common-times", action="store_true",
                      help="compare only the instants both folders have (default: different instants fail)")
     cal = command("calibrate", "the force sensor: fit the actuation map to the flapping wings")
-    cal.add_argument("robot", choices=ROBOTS)
+    cal.add_argument("robot", choices=winged_robots())
     cal.add_argument("--out", help="result folder (default results/calibrate-<robot>/)")
     cal.add_argument("--set", action="append", metavar="component.param=value", help="override a parameter")
     margin = command("thrust-margin", "beeplus-hover over a range of maximum lift / weight")
@@ -61,36 +112,7 @@ def main(argv=None):
     command("env", "environment lines that let a non-Python host (the ecos CLI) load the FMUs")
     args = parser.parse_args(argv)
     try:
-        if args.command == "build":
-            for name, path in build_all(args.out).items():
-                print(f"{name}: {path}")
-            print(f"archives: {args.out}/ssp/{{{','.join(SCENARIOS)}}}.ssp")
-        elif args.command == "list":
-            width = max(map(len, SCENARIOS))
-            for s in SCENARIOS.values():
-                print(f"{s.name:<{width}}  {s.summary}")
-        elif args.command == "compare":
-            return compare_main(*args.folders, tolerance=args.tolerance, show=args.show,
-                                common_times=args.common_times)
-        elif args.command == "calibrate":
-            calibrate_main(args.robot, args.out or f"results/calibrate-{args.robot}", parse_overrides(args.set))
-        elif args.command == "thrust-margin":
-            experiment(args.out, args.margins, args.build, args.flapping)
-            print(f"results in {args.out}/ (table.csv, summary.json, figure.png, one folder per flight)")
-        elif args.command == "env":
-            for line in environment_lines():
-                print(line)
-        elif args.command == "run":
-            summary, out = run(args.target, out=args.out, stop_time=args.stop_time,
-                               overrides=parse_overrides(args.set), build_dir=args.build,
-                               base_step=args.base_step, record_every=args.record_every, progress=True,
-                               host=args.host)
-            print(json.dumps(summary, indent=2))
-            print(f"results in {out}/ ({', '.join(OUTPUTS)})")
-            if summary["status"] != "completed":
-                print(f"fwmav: {summary['status']}: {summary['reason']}", file=sys.stderr)
-            return exit_code(summary)
-        return 0
+        return HANDLERS[args.command](args)
     except KeyboardInterrupt:
         if args.debug:
             raise

@@ -3,6 +3,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+
 from fwmav.tools.analysis.wingbeat import attitude_deg  # noqa: E402
 
 

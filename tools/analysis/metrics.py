@@ -8,6 +8,7 @@ stretch (for the wingbeat analysis). Nothing in it grows with the length of the 
 import math
 
 import numpy as np
+
 from fwmav.components.controller import CUTOFF_REASONS
 from fwmav.tools.analysis.wingbeat import roll_pitch_deg
 from fwmav.tools.cosim.recording import STATUS_COMPLETED, STATUS_SAFETY_CUTOFF, Result

@@ -12,6 +12,7 @@ from ctypes import byref, c_double
 from math import isfinite
 
 from fmpy import read_model_description
+
 from fwmav.tools.cosim.master import NANOSECONDS, MasterError, schedule
 from fwmav.tools.cosim.recording import (
     STATUS_COMPLETED,

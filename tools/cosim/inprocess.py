@@ -1,61 +1,80 @@
-"""The rig's coupling scheme written out over the bare components, with no FMI in between.
+"""The rig's coupling scheme written out over the bare models of the registry, with no FMI in between.
 
-This is the executable form of docs/coupling.md: at each 0.5-ms tick every part that is due
-reads the values its sources published after the previous tick, then all step. The master
-(tools.master) must give the same flight through the FMUs to the last bit
-(tests/test_rig.py), and benchmarks/rig_speed.py times the two against each other.
+This is the executable form of docs/coupling.md: at each base tick every component that is due
+reads the values its sources published after the previous tick, then all step, then all publish.
+The master (tools.cosim.master) must give the same flight through the FMUs to the last bit
+(tests/test_rig.py), and benchmarks/rig_speed.py times the two against each other. Like the master
+it knows no component by name: whatever is registered (fwmav.components.registry) is stepped.
 """
-import numpy as np
-from fwmav.components.actuation import Actuation
-from fwmav.components.controller import Controller
-from fwmav.components.mocap import MotionCapture
-from fwmav.components.plant import Plant
+import math
 
-BASE = 0.0005                      # s, the controller's, the driver's and the plant's step
+import numpy as np
+
+from fwmav.components.registry import CONNECTIONS, REGISTRY, complete
+
+PLANT_STATE = tuple(f"plant.{v}" for v in ("r1", "r2", "r3", "v1", "v2", "v3", "q0", "q1", "q2", "q3",
+                                           "w1", "w2", "w3"))
+NANOSECONDS = 1_000_000_000
 
 
 class InProcessRig:
-    """The four components wired as in the SSP. `tick()` advances one base step.
+    """The registered components wired as in the SSP. `tick()` advances one base step.
 
-    publish_at_step_end: libcosim's variant (docs/hosts.md), where the mocap's outputs of a 2-ms
-    step become visible only when that step ends, 4 ticks after it began, instead of at the next tick.
+    publish_at_step_end: libcosim's variant (docs/hosts.md), where the outputs of a component's
+    step become visible only when that step ends (the mocap's 2-ms step: 4 ticks after it began),
+    instead of at the next tick.
     """
 
-    def __init__(self, parameters, publish_at_step_end=False):
-        self.plant, self.actuation = Plant(parameters["plant"]), Actuation(parameters["actuation"])
-        self.mocap, self.controller = MotionCapture(parameters["mocap"]), Controller(parameters["controller"])
-        self.channels = self.actuation.channels(self.controller.wrench)[0]
-        self.voltages = self.actuation.voltages(self.channels, 0.0)[0]
-        self.frame_every = round(parameters["mocap"]["period"] / BASE)
+    def __init__(self, parameters: dict, publish_at_step_end: bool = False):
+        values = complete(parameters)
+        self.parts = list(REGISTRY.values())
+        self.models = {c.name: c.build(values[c.name]) for c in self.parts}
+        periods = {c.name: values[c.name]["period"] for c in self.parts}
+        steps = {name: round(period * NANOSECONDS) for name, period in periods.items()}
+        base = math.gcd(*steps.values())
+        self.base = base / NANOSECONDS
+        self.columns = [f"{c.name}.{p.name}" for c in self.parts for p in c.outputs]
+        index = {column: i for i, column in enumerate(self.columns)}
+        source = {(b, y): index[f"{a}.{x}"] for a, x, b, y in CONNECTIONS}
+        self.steps = []                 # per part: (model, decimation, period, sampled, inputs, outputs slice)
+        first = 0
+        for c in self.parts:
+            inputs = [(source.get((c.name, p.name)), p.start) for p in c.inputs]
+            outputs = slice(first, first + len(c.outputs))
+            first = outputs.stop
+            self.steps.append((self.models[c.name], steps[c.name] // base, periods[c.name], c.sampled, inputs, outputs))
+        self.published = [x for c in self.parts for x in self.models[c.name].outputs()]
         self.publish_at_step_end = publish_at_step_end
-        m = self.mocap
-        self.published = (m.r, m.v, m.q, m.w)
         self.ticks = 0
 
     def tick(self):
-        tick, t = self.ticks, self.ticks * BASE
-        plant, mocap, controller, actuation = self.plant, self.mocap, self.controller, self.actuation
-        # what each part reads: the values published after the previous tick
-        pose, measured, wrench = (plant.r, plant.q), self.published, controller.wrench
-        plant.step(self.channels, self.voltages, BASE)
-        if tick % self.frame_every == 0:
-            mocap.frame(*pose)
-        controller.update(t, *measured)
-        self.channels = actuation.channels(wrench)[0]
-        self.voltages = actuation.voltages(self.channels, t)[0]
-        if not self.publish_at_step_end or tick % self.frame_every == self.frame_every - 1:
-            self.published = (mocap.r, mocap.v, mocap.q, mocap.w)
+        tick, bus = self.ticks, self.published
+        due = [s for s in self.steps if tick % s[1] == 0]
+        for model, decimation, period, sampled, inputs, _ in due:
+            values = [start if i is None else bus[i] for i, start in inputs]
+            if sampled:
+                model.sample((tick // decimation) * period, values)
+            else:
+                model.advance(decimation * self.base, values)
+        published = bus[:]
+        for model, decimation, _, _, _, outputs in self.steps:
+            if not self.publish_at_step_end or tick % decimation == decimation - 1:
+                published[outputs] = model.outputs()
+        self.published = published
         self.ticks += 1
 
-    def fly(self, seconds):
-        """Advance `seconds`; the plant's 13 states before each tick and at the end."""
-        states = [list(self.plant.state)]
-        for _ in range(round(seconds / BASE)):
+    def fly(self, seconds: float, columns=PLANT_STATE) -> np.ndarray:
+        """Advance `seconds`; the chosen columns (default: the plant's 13 states) before each tick and
+        at the end."""
+        chosen = [self.columns.index(c) for c in columns]
+        rows = [[self.published[i] for i in chosen]]
+        for _ in range(round(seconds / self.base)):
             self.tick()
-            states.append(list(self.plant.state))
-        return np.array(states)
+            rows.append([self.published[i] for i in chosen])
+        return np.array(rows)
 
 
-def fly_in_process(parameters, stop_time, publish_at_step_end=False):
-    """Fly one parameter set for stop_time seconds; the plant's 13 states before each tick and at the end."""
-    return InProcessRig(parameters, publish_at_step_end).fly(stop_time)
+def fly_in_process(parameters: dict, stop_time: float, publish_at_step_end: bool = False,
+                   columns=PLANT_STATE) -> np.ndarray:
+    """Fly one parameter set for stop_time seconds; the chosen columns before each tick and at the end."""
+    return InProcessRig(parameters, publish_at_step_end).fly(stop_time, columns)

@@ -33,6 +33,7 @@ from fmpy.fmi2 import (
     printLogMessage,
 )
 from fmpy.logging import addLoggerProxy
+
 from fwmav.components.parameters import FMI_INTEGER_MAX, FMI_INTEGER_MIN
 from fwmav.tools.cosim.recording import (
     STATUS_COMPLETED,

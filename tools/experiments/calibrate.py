@@ -7,17 +7,21 @@ a = a_hover + s M_nom^-1 e_j, for s spread over what the channel limits allow. T
 (f, tau1, tau2, tau3) is averaged over whole wingbeats once the strokes have settled, and
 the linear map W = M a is fitted to all sweeps by least squares. The fitted map, written as
 the actuation's M_nom in an .ssv file, is what the flapping scenarios fly with.
+
+Only a robot with flapping wings (`Robot.has_wings`) can be calibrated: one without them has
+nothing to measure, and is refused with a ValueError that names it.
 """
 from dataclasses import dataclass
 from math import ceil
 from pathlib import Path
 
 import numpy as np
+
 from fwmav.components import actuation as actuation_component
 from fwmav.components.actuation import Actuation
 from fwmav.components.parameters import matrix_values
 from fwmav.components.plant import WING_FLAPPING, G, Plant
-from fwmav.components.robots import ROBOTS, with_flapping_wings
+from fwmav.components.robots import ROBOTS, has_wings, winged_robots, with_flapping_wings
 from fwmav.tools.build import ROOT
 from fwmav.tools.ssp.structure import read_parameter_set
 from fwmav.tools.ssp.write import write_parameter_set
@@ -128,6 +132,9 @@ class Calibration:
 
 def calibrate(robot, parameters):
     """Sweep, measure and fit one robot's parameter set {component: {parameter: value}}."""
+    if not has_wings(parameters):
+        raise ValueError(f"{robot}: the parameter set has no flapping wings (every wing's stroke gain is 0), "
+                         f"so there is nothing to calibrate")
     actuation = Actuation(parameters["actuation"])
     commands = {axis: np.array(sweep) for axis, sweep in sweeps(actuation, parameters["plant"]["m"]).items()}
     wrenches = {axis: np.array([mean_wrench(parameters, a) for a in sweep]) for axis, sweep in commands.items()}
@@ -158,7 +165,10 @@ def main(robot, out, overrides=None):
     write out/actuation.ssv and out/report.txt; print the report. Returns the folder."""
     if robot not in ROBOTS:
         raise ValueError(f"unknown robot {robot!r} (robots: {', '.join(ROBOTS)})")
-    parameters = with_flapping_wings(ROBOTS[robot]())
+    if not ROBOTS[robot].has_wings:
+        raise ValueError(f"robot {robot!r} has no flapping wings: nothing to calibrate (robots with wings: "
+                         f"{', '.join(winged_robots()) or 'none'})")
+    parameters = with_flapping_wings(ROBOTS[robot].parameters())
     for key, value in (overrides or {}).items():
         component, _, name = key.partition(".")
         if name not in parameters.get(component, {}):

@@ -11,6 +11,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
+from fwmav.components.registry import REGISTRY
+from fwmav.components.rig import defaults
 from fwmav.components.robots import robobee
 from fwmav.tools.analysis.metrics import STATUS_FELL, STATUS_GROUNDED, FlightFigures, summarize
 from fwmav.tools.analysis.wingbeat import flight_window, oscillation, plot_wingbeats, window_rows
@@ -24,7 +27,7 @@ from fwmav.tools.experiments.scenarios import SCENARIOS
 from fwmav.tools.ssp import SspError
 from fwmav.tools.ssp.archive import repack
 from fwmav.tools.ssp.structure import open_system
-from fwmav.tools.ssp.write import COMPONENTS, pack_archive
+from fwmav.tools.ssp.write import pack_archive
 
 STOP_SIGNALS = ("controller.safety_cutoff",)
 EXIT_CODES = {"completed": 0, STATUS_ERROR: 1, STATUS_SAFETY_CUTOFF: 3, STATUS_FELL: 4, STATUS_GROUNDED: 5}
@@ -172,7 +175,8 @@ def _run_elsewhere(host, archive, system, workdir, stop, overrides, recorder, re
 
 
 def _check_parameters(archive, system, overrides):
-    """Refuse a bad or unknown parameter before another host sees it: they do not pass on our
+    """Refuse a bad or unknown parameter before any host starts: each registered component's model
+    is built from its values, so that its own cross-checks run too. Other hosts do not pass on our
     FMUs' refusal, and each would word an unknown name its own way."""
     components = {c.name: c for c in system.components}
     for key in overrides or {}:
@@ -182,15 +186,15 @@ def _check_parameters(archive, system, overrides):
         if name not in components[component].parameters:
             raise RunError(f"--set {key}: component {component} has no parameter {name!r} in its parameter set")
     for component in system.components:
-        declared = {p.name: p for p in COMPONENTS.get(component.name, (None, ()))[1]}
-        values = {name: value for name, (_, value) in component.parameters.items()}
-        values.update({k.split(".", 1)[1]: v for k, v in (overrides or {}).items() if k.split(".", 1)[0] == component.name})
-        for name, value in values.items():
-            if name in declared:
-                try:
-                    declared[name].check(value)
-                except ValueError as error:
-                    raise RunError(f"{archive}: {component.name}: {error}") from None
+        if component.name not in REGISTRY:         # a part of someone else's archive: its FMU checks
+            continue
+        values = {**defaults(component.name), **{name: value for name, (_, value) in component.parameters.items()}}
+        values.update({key.split(".", 1)[1]: value for key, value in (overrides or {}).items()
+                       if key.split(".", 1)[0] == component.name})
+        try:
+            REGISTRY[component.name].build(values)
+        except ValueError as error:
+            raise RunError(f"{archive}: {component.name}: {error}") from None
 
 
 def _parameter(system, component_name, name, default=None):

@@ -1,14 +1,16 @@
 """The paper's three flights (section VI) as scenarios: a robot's parameter set plus overrides.
 
-Each flight also exists with the flapping-resolved wings (`<name>-flapping`): the plant's
-wing model 1 at an internal step of FLAPPING_STEP, the lift channels limited where those wings
-give the robot's largest lift (`components.robots.with_flapping_wings`), and the actuation flying
-with the map that `fwmav calibrate` fitted to them (ssp/calibration/), as the paper's robots flew
-with maps measured on a force sensor.
+Each flight of a robot with flapping wings (`Robot.has_wings`) also exists with the
+flapping-resolved wings (`<name>-flapping`): the plant's wing model 1 at an internal step of
+FLAPPING_STEP, the lift channels limited where those wings give the robot's largest lift
+(`components.robots.with_flapping_wings`), and the actuation flying with the map that
+`fwmav calibrate` fitted to them (ssp/calibration/), as the paper's robots flew with maps
+measured on a force sensor.
 
 Each scenario becomes an SSP parameter set (`ssp/parameters/<name>/<component>.ssv`) and an
 archive `build/ssp/<name>.ssp`. The robot sets themselves (`robobee`, `beeplus`) are parameter
-sets too, with the default flight of `components.robots.FLIGHT`.
+sets too, with the default flight of `components.robots.FLIGHT`. A robot without flapping wings
+has no `-flapping` variant: it flies only the stroke-averaged map (wing model 0).
 """
 from dataclasses import dataclass, field
 
@@ -27,10 +29,12 @@ class Scenario:
 
     def parameters(self):
         """The complete parameter set {component: {parameter: value}}."""
-        values = ROBOTS[self.robot]()
+        values = ROBOTS[self.robot].parameters()
         for component, changes in self.overrides.items():
             values[component].update(changes)
         if self.flapping:
+            if not ROBOTS[self.robot].has_wings:
+                raise ValueError(f"scenario {self.name!r}: robot {self.robot!r} has no flapping wings to fly")
             values = with_flapping_wings(values)
             values["plant"]["dt_internal"] = FLAPPING_STEP
             values["actuation"].update(calibrated_map(self.robot))
@@ -43,10 +47,19 @@ FLAPPING_STEP = 0.00025
 
 
 def flapping(scenario):
-    """The same flight with the flapping-resolved wings and the calibrated map."""
+    """The same flight with the flapping-resolved wings and the calibrated map (ValueError for a
+    robot without flapping wings)."""
+    if not ROBOTS[scenario.robot].has_wings:
+        raise ValueError(f"scenario {scenario.name!r}: robot {scenario.robot!r} has no flapping wings, "
+                         f"so no flapping variant")
     return Scenario(f"{scenario.name}-flapping", scenario.robot,
                     f"{scenario.summary.split(':')[0]} with flapping wings (level 1) and the calibrated map",
                     scenario.stop_time, scenario.overrides, flapping=True)
+
+
+def flapping_variants(scenarios):
+    """The `-flapping` variants of those scenarios whose robot has flapping wings."""
+    return [flapping(s) for s in scenarios if not s.flapping and ROBOTS[s.robot].has_wings]
 
 
 # A 10-s Bee+ flight: take off at 0.5 s, climb 1.5 s to 10 cm, land from 8 s.
@@ -66,10 +79,10 @@ SCENARIOS = {s.name: s for s in (
              10.0,
              {"controller": dict(_BEEPLUS_FLIGHT)}),
 )}
-SCENARIOS.update({f.name: f for f in map(flapping, list(SCENARIOS.values()))})
+SCENARIOS.update({f.name: f for f in flapping_variants(list(SCENARIOS.values()))})
 
 
 def parameter_sets():
     """The parameter sets written to ssp/: each robot with its default flight, and each scenario."""
-    return {**{name: make() for name, make in ROBOTS.items()},
+    return {**{name: robot.parameters() for name, robot in ROBOTS.items()},
             **{name: s.parameters() for name, s in SCENARIOS.items()}}

@@ -18,6 +18,7 @@ from math import sqrt
 from pathlib import Path
 
 import numpy as np
+
 from fwmav.components.actuation import SATURATE_CLIP, SATURATE_KEEP_TORQUE
 from fwmav.components.plant import G
 from fwmav.tools.experiments.run import run

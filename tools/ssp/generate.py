@@ -13,7 +13,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from fwmav.components.robots import ROBOTS, with_flapping_wings
+from fwmav.components.robots import winged_robots, with_flapping_wings
 from fwmav.tools.build import ROOT, build_fmus
 from fwmav.tools.experiments.calibrate import calibrate, write_calibration
 from fwmav.tools.experiments.scenarios import SCENARIOS, parameter_sets
@@ -25,8 +25,8 @@ DEFAULT_SET = "robobee-hover"
 
 
 def generate(folder, fmu_dir):
-    for robot, make in ROBOTS.items():
-        calibration = calibrate(robot, with_flapping_wings(make()))
+    for robot, entry in winged_robots().items():
+        calibration = calibrate(robot, with_flapping_wings(entry.parameters()))
         write_calibration(Path(folder) / "calibration" / f"{robot}.ssv", calibration)
     write_ssp_folder(folder, fmu_dir, parameter_sets(), DEFAULT_SET, SCENARIOS[DEFAULT_SET].stop_time)
 

@@ -5,8 +5,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from . import NS, VALUE_TAGS, SspError, q, shown, unsafe_path
-from . import archive
+from . import NS, VALUE_TAGS, SspError, archive, q, shown, unsafe_path
 from .archive import extract_archive, member_label
 
 ARCHIVE_FOLDER = "archive"          # open_system extracts an .ssp into workdir/ARCHIVE_FOLDER

@@ -3,33 +3,10 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from fwmav.components import actuation, controller, mocap, plant
 from fwmav.components.parameters import BASE_UNITS
+from fwmav.components.registry import CONNECTIONS, REGISTRY, complete
 
 from . import NS, q, ssv_path
-
-# component name in the system -> (FMU model identifier, its parameter declarations)
-COMPONENTS = {
-    "plant": ("Plant", plant.PARAMETERS),
-    "actuation": ("Actuation", actuation.PARAMETERS),
-    "mocap": ("Mocap", mocap.PARAMETERS),
-    "controller": ("Controller", controller.PARAMETERS),
-}
-
-# (from component, from variable, to component, to variable): the rig's wiring
-CONNECTIONS = (
-    [("plant", f"r{i}", "mocap", f"r{i}") for i in (1, 2, 3)]
-    + [("plant", f"q{i}", "mocap", f"q{i}") for i in (0, 1, 2, 3)]
-    + [("mocap", f"r{i}_meas", "controller", f"r{i}") for i in (1, 2, 3)]
-    + [("mocap", f"v{i}_est", "controller", f"v{i}") for i in (1, 2, 3)]
-    + [("mocap", f"q{i}_meas", "controller", f"q{i}") for i in (0, 1, 2, 3)]
-    + [("mocap", f"w{i}_est", "controller", f"w{i}") for i in (1, 2, 3)]
-    + [("controller", "f", "actuation", "f")]
-    + [("controller", f"tau{i}", "actuation", f"tau{i}") for i in (1, 2, 3)]
-    + [("actuation", f"a{i}", "plant", f"a{i}") for i in (1, 2, 3, 4)]
-    + [("actuation", f"u{i}", "plant", f"u{i}") for i in (1, 2, 3, 4)]
-)
-
 
 
 def write_parameter_set(path, set_name, declared, values):
@@ -53,9 +30,9 @@ def write_system_structure(path, connectors, parameter_set, step_sizes, stop_tim
     root = ET.Element(q("ssd", "SystemStructureDescription"), version="1.0", name="fwmav")
     system = ET.SubElement(root, q("ssd", "System"), name="rig")
     elements = ET.SubElement(system, q("ssd", "Elements"))
-    for name, (identifier, _) in COMPONENTS.items():
+    for name, spec in REGISTRY.items():
         component = ET.SubElement(elements, q("ssd", "Component"), name=name,
-                                  type="application/x-fmu-sharedlibrary", source=f"resources/{identifier}.fmu")
+                                  type="application/x-fmu-sharedlibrary", source=f"resources/{spec.fmu}.fmu")
         nodes = ET.SubElement(component, q("ssd", "Connectors"))
         for variable, kind, unit in connectors[name]:
             connector = ET.SubElement(nodes, q("ssd", "Connector"), name=variable, kind=kind)
@@ -88,21 +65,22 @@ def write_ssp_folder(folder, fmu_dir, parameter_sets, default_set, stop_time):
     from fmpy import read_model_description
 
     connectors = {}
-    for name, (identifier, _) in COMPONENTS.items():
-        description = read_model_description(str(Path(fmu_dir) / f"{identifier}.fmu"))
+    for name, spec in REGISTRY.items():
+        description = read_model_description(str(Path(fmu_dir) / f"{spec.fmu}.fmu"))
         connectors[name] = [(v.name, v.causality, v.unit or "1") for v in description.modelVariables
                             if v.causality in ("input", "output")]
     folder = Path(folder)
     for set_name, values in parameter_sets.items():
-        for name, (_, declared) in COMPONENTS.items():
-            write_parameter_set(folder / ssv_path(set_name, name), set_name, declared, values[name])
-    steps = {name: parameter_sets[default_set][name]["period"] for name in COMPONENTS}
+        values = complete(values)
+        for name, spec in REGISTRY.items():
+            write_parameter_set(folder / ssv_path(set_name, name), set_name, spec.parameters, values[name])
+    steps = {name: complete(parameter_sets[default_set])[name]["period"] for name in REGISTRY}
     write_system_structure(folder / "SystemStructure.ssd", connectors, default_set, steps, stop_time)
 
 
 def pack_archive(archive, ssp_folder, fmu_dir, parameter_set, parameters, stop_time):
-    """A self-contained .ssp: the .ssd bound to `parameter_set`, its .ssv files, the four FMUs."""
-    ssp_folder = Path(ssp_folder)
+    """A self-contained .ssp: the .ssd bound to `parameter_set`, its .ssv files, every component's FMU."""
+    ssp_folder, parameters = Path(ssp_folder), complete(parameters)
     tree = ET.parse(ssp_folder / "SystemStructure.ssd")
     root = tree.getroot()
     for component in root.iter(q("ssd", "Component")):
@@ -115,7 +93,8 @@ def pack_archive(archive, ssp_folder, fmu_dir, parameter_set, parameters, stop_t
     with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as z:
         ET.indent(root)
         z.writestr("SystemStructure.ssd", ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n")
-        for name, (identifier, _) in COMPONENTS.items():
+        for name, spec in REGISTRY.items():
+            identifier = spec.fmu
             z.write(ssp_folder / ssv_path(parameter_set, name), ssv_path(parameter_set, name))
             z.write(Path(fmu_dir) / f"{identifier}.fmu", f"resources/{identifier}.fmu")
 

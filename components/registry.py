@@ -1,0 +1,79 @@
+"""The rig's parts, each declared once: its model, parameters, ports and rate; and the wiring.
+
+A component module ends with one `register(Component(...))`. Everything else derives from the
+registry: each FMU wrapper declares its variables from its entry (fmus/fwmav_slave.py), `fwmav build`
+builds one FMU per entry, the SSP files list the entries and CONNECTIONS, the run's pre-check builds
+each model from its parameters before any host starts, and the in-process rig steps the models as
+the master steps the FMUs. docs/extending.md has the recipe for a new part.
+
+A model (no FMI in it) is built from its parameter values and offers
+- `outputs()`: its output values, in the order of its output ports, valid from construction on;
+- a sampled model (a discrete FMU, `sampled=True`): `sample(t, inputs)`, called at every instant
+  k * period; a continuous one: `advance(h, inputs)`, integrating over a communication step h.
+"""
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .parameters import Parameter
+
+
+@dataclass(frozen=True)
+class Port:
+    """An input or output: a Real with a unit (components.parameters.BASE_UNITS)."""
+    name: str
+    unit: str
+    description: str
+    start: float = 0.0              # an input's value before its first exchange
+    continuous: bool = False        # an output that varies continuously (else it changes at samples)
+
+
+@dataclass(frozen=True)
+class Component:
+    name: str                       # in the system: the SSP component and the result columns' prefix
+    fmu: str                        # the FMU's model identifier; its wrapper is fmus/<fmu>.py
+    description: str
+    model: type                     # model(parameters: dict) -> an object as described above
+    parameters: tuple[Parameter, ...]
+    inputs: tuple[Port, ...]
+    outputs: tuple[Port, ...]
+    sampled: bool                   # sample(t, inputs) at k * period, else advance(h, inputs)
+    defaults: dict = field(default_factory=dict)    # parameter values where no robot gives them
+    sources: tuple[Path, ...] = ()  # files its FMU bundles besides fwmav.components and the wrapper base
+    wrapper: Path | None = None     # its pythonfmu script, if not fmus/<fmu>.py
+
+    def build(self, values: dict):
+        """The model for these parameter values (its constructor checks them: ValueError naming one)."""
+        return self.model(values)
+
+
+REGISTRY: dict[str, Component] = {}
+CONNECTIONS: list[tuple[str, str, str, str]] = []      # (from component, output, to component, input)
+
+
+def register(component: Component, connections=()) -> Component:
+    """Add a component (and connections to or from it) to the rig."""
+    if component.name in REGISTRY:
+        raise ValueError(f"component {component.name!r} is registered twice")
+    REGISTRY[component.name] = component
+    connect(*connections)
+    return component
+
+
+def unregister(name: str):
+    """Remove a component and its connections (a test's throwaway part)."""
+    del REGISTRY[name]
+    CONNECTIONS[:] = [c for c in CONNECTIONS if name not in (c[0], c[2])]
+
+
+def connect(*connections):
+    """Wire outputs to inputs: (from component, output, to component, input), each checked."""
+    for a, x, b, y in connections:
+        if x not in [p.name for p in REGISTRY[a].outputs] or y not in [p.name for p in REGISTRY[b].inputs]:
+            raise ValueError(f"connection {a}.{x} -> {b}.{y}: no such output or input")
+        CONNECTIONS.append((a, x, b, y))
+
+
+def complete(values: dict) -> dict:
+    """{component: {parameter: value}} for every registered component: `values`, and each
+    component's defaults where `values` has none for it."""
+    return {name: {**c.defaults, **values.get(name, {})} for name, c in REGISTRY.items()}
