@@ -12,6 +12,7 @@ Prints, best of N runs each (this machine's timings vary by tens of percent run 
   flight through `fwmav run --host`, with its wall time and its ratio to our master's wall time
   in that same sequence of runs.
 """
+
 import argparse
 import tempfile
 import time
@@ -59,21 +60,29 @@ def main():
             summary, _ = run(SCENARIO, out=Path(tmp) / host, build_dir=tmp, host=host)
             host_walls[host] = (summary["wall_time_s"], summary["status"])
     fmi, direct = min(fmi_times), min(direct_times)
-    ticks = round(stop / 0.0005)                         # base ticks of 0.5 ms
+    ticks = round(stop / 0.0005)  # base ticks of 0.5 ms
     print(f"{SCENARIO}, {stop:g} s of flight, {ticks} base ticks, best of {args.repeat}:")
-    print(f"  four-FMU rig (fmpy master):   wall {fmi:6.2f} s   real-time factor {stop / fmi:5.1f}"
-          f"   {1e6 * fmi / ticks:5.1f} us/tick")
-    print(f"  components in-process, no FMI: wall {direct:6.2f} s   real-time factor {stop / direct:5.1f}"
-          f"   {1e6 * direct / ticks:5.1f} us/tick")
+    print(
+        f"  four-FMU rig (fmpy master):   wall {fmi:6.2f} s   real-time factor {stop / fmi:5.1f}"
+        f"   {1e6 * fmi / ticks:5.1f} us/tick"
+    )
+    print(
+        f"  components in-process, no FMI: wall {direct:6.2f} s   real-time factor {stop / direct:5.1f}"
+        f"   {1e6 * direct / ticks:5.1f} us/tick"
+    )
     print(f"  FMI boundary cost: {fmi / direct:.2f} x the in-process time")
-    print(f"  largest difference in a plant state between the two flights: "
-          f"{np.max(np.abs(fmi_states - direct_states)):.3g}")
+    print(
+        f"  largest difference in a plant state between the two flights: "
+        f"{np.max(np.abs(fmi_states - direct_states)):.3g}"
+    )
     ours = host_walls["fmpy"][0]
     print(f"  hosts, one run each through fwmav run --host (fmpy: {ours:.2f} s in this sequence):")
     for host in args.hosts:
         wall, status = host_walls[host]
-        print(f"    {host:<9} wall {wall:6.2f} s   real-time factor {stop / wall:5.2f}"
-              f"   {wall / ours:5.1f} x our master   ({status})")
+        print(
+            f"    {host:<9} wall {wall:6.2f} s   real-time factor {stop / wall:5.2f}"
+            f"   {wall / ours:5.1f} x our master   ({status})"
+        )
 
 
 if __name__ == "__main__":

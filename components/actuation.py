@@ -10,6 +10,7 @@ inverts it, limits each command channel, and synthesises the drive voltages:
 
 The waveform is a function of absolute time, so its phase is continuous across ticks.
 """
+
 from math import cos, inf, isfinite, pi, sin
 
 import numpy as np
@@ -22,18 +23,35 @@ LAYOUT_UNIMORPHS = 1
 SATURATE_CLIP = 0
 SATURATE_KEEP_TORQUE = 1
 
-PARAMETERS = matrix_parameters("M_nom", "nominal actuation map (f in N, tau in N.m, per command unit)", "1") + tuple(
-    Parameter(f"a_{bound}{i}", "1", f"{word} of command channel {i} (rad for RoboBee, V for Bee+)")
-    for i in range(1, 5) for bound, word in (("min", "lower limit"), ("max", "upper limit"))
-) + (
-    Parameter("saturation_mode", "1", "0 clip each channel; 1 keep the torques and give up thrust first",
-              minimum=0, maximum=1, integer=True),
-    Parameter("drive_layout", "1", "0 two bimorphs with split cycle (RoboBee); 1 four unimorphs (Bee+)",
-              minimum=0, maximum=1, integer=True),
-    Parameter("frequency", "Hz", "flapping (drive) frequency", positive=True),
-    Parameter("G", "rad/V", "bimorph stroke gain: stroke angle per volt", positive=True),
-    Parameter("U_max", "V", "largest drive voltage magnitude", positive=True),
-    Parameter("period", "s", "driver (DAC) sample period", positive=True),
+PARAMETERS = (
+    matrix_parameters("M_nom", "nominal actuation map (f in N, tau in N.m, per command unit)", "1")
+    + tuple(
+        Parameter(f"a_{bound}{i}", "1", f"{word} of command channel {i} (rad for RoboBee, V for Bee+)")
+        for i in range(1, 5)
+        for bound, word in (("min", "lower limit"), ("max", "upper limit"))
+    )
+    + (
+        Parameter(
+            "saturation_mode",
+            "1",
+            "0 clip each channel; 1 keep the torques and give up thrust first",
+            minimum=0,
+            maximum=1,
+            integer=True,
+        ),
+        Parameter(
+            "drive_layout",
+            "1",
+            "0 two bimorphs with split cycle (RoboBee); 1 four unimorphs (Bee+)",
+            minimum=0,
+            maximum=1,
+            integer=True,
+        ),
+        Parameter("frequency", "Hz", "flapping (drive) frequency", positive=True),
+        Parameter("G", "rad/V", "bimorph stroke gain: stroke angle per volt", positive=True),
+        Parameter("U_max", "V", "largest drive voltage magnitude", positive=True),
+        Parameter("period", "s", "driver (DAC) sample period", positive=True),
+    )
 )
 
 
@@ -56,7 +74,7 @@ class Actuation:
         self.layout = p["drive_layout"]
         self.omega = 2 * pi * p["frequency"]
         self.G, self.U_max = p["G"], p["U_max"]
-        self.sample(0.0, (0.0, 0.0, 0.0, 0.0))          # the outputs for the inputs' start values
+        self.sample(0.0, (0.0, 0.0, 0.0, 0.0))  # the outputs for the inputs' start values
 
     def sample(self, t, wrench):
         """The registry's interface: the channels and voltages at t (s) for the wrench (f, tau1..3)."""
@@ -74,8 +92,9 @@ class Actuation:
             if not isfinite(x):
                 raise ValueError(f"non-finite wrench command {tuple(wrench)}")
         Mi = self.M_inv
-        a = [Mi[i][0] * wrench[0] + Mi[i][1] * wrench[1] + Mi[i][2] * wrench[2] + Mi[i][3] * wrench[3]
-             for i in range(4)]
+        a = [
+            Mi[i][0] * wrench[0] + Mi[i][1] * wrench[1] + Mi[i][2] * wrench[2] + Mi[i][3] * wrench[3] for i in range(4)
+        ]
         lo, hi = self.a_min, self.a_max
         if all(lo[i] <= a[i] <= hi[i] for i in range(4)):
             return a, False
@@ -112,7 +131,7 @@ class Actuation:
                 else:
                     s_ok = s
             s, interval = s_ok, thrust_interval(s_ok)
-            if interval is None:       # even zero torque is out of reach: plain clipping decides
+            if interval is None:  # even zero torque is out of reach: plain clipping decides
                 return [c[i] * wrench[0] for i in range(4)]
         f = min(max(wrench[0], interval[0]), interval[1])
         return [c[i] * f + s * t[i] for i in range(4)]
@@ -132,12 +151,25 @@ class Actuation:
         return [min(max(u1, -U), U), min(max(u2, -U), U), 0.0, 0.0], clipped
 
 
-register(Component(
-    "actuation", "Actuation", "Force/torque to actuator map with channel limits, and the piezo driver's waveforms",
-    Actuation, PARAMETERS,
-    inputs=(Port("f", "N", "commanded thrust along b3"),
-            *(Port(f"tau{i}", "N.m", f"commanded torque about b{i}") for i in (1, 2, 3))),
-    outputs=(*(Port(f"a{i}", "1", f"command channel {i} after limits (rad for RoboBee, V for Bee+)") for i in (1, 2, 3, 4)),
-             *(Port(f"u{i}", "V", f"drive voltage of actuator {i}, held between driver samples") for i in (1, 2, 3, 4)),
-             Port("saturated", "1", "1 when a channel or a voltage was limited at the last sample, else 0")),
-    sampled=True))
+register(
+    Component(
+        "actuation",
+        "Actuation",
+        "Force/torque to actuator map with channel limits, and the piezo driver's waveforms",
+        Actuation,
+        PARAMETERS,
+        inputs=(
+            Port("f", "N", "commanded thrust along b3"),
+            *(Port(f"tau{i}", "N.m", f"commanded torque about b{i}") for i in (1, 2, 3)),
+        ),
+        outputs=(
+            *(
+                Port(f"a{i}", "1", f"command channel {i} after limits (rad for RoboBee, V for Bee+)")
+                for i in (1, 2, 3, 4)
+            ),
+            *(Port(f"u{i}", "V", f"drive voltage of actuator {i}, held between driver samples") for i in (1, 2, 3, 4)),
+            Port("saturated", "1", "1 when a channel or a voltage was limited at the last sample, else 0"),
+        ),
+        sampled=True,
+    )
+)

@@ -14,6 +14,7 @@ velocity and acceleration at both ends of each segment), set entirely by paramet
 The supervisor cuts the power (zero wrench, latched) when the robot leaves the safety box
 around the hover point or tilts past the limit.
 """
+
 from math import cos, isfinite, sin, sqrt
 
 from . import quaternion as quat
@@ -36,34 +37,55 @@ def _per_axis(name, unit, what):
 
 
 PARAMETERS = (
-    Parameter("m", "kg", "mass the controller assumes", positive=True),
-) + _per_axis("Kp", "N/m", "position gain") + _per_axis("Kd", "N.s/m", "velocity gain") \
-  + _per_axis("Ki", "N/(m.s)", "integral gain") + _per_axis("K1_", "N.m", "attitude gain (EQ09 K1)") \
-  + _per_axis("K2_", "N.m.s", "angular rate gain (EQ09 K2)") + (
-    Parameter("integral_limit", "N", "largest magnitude of Ki int(e) per axis (anti-windup)", minimum=0.0),
-    Parameter("airborne_altitude", "m", "measured altitude above which the integral runs", minimum=0.0),
-    Parameter("lateral_control", "1", "1 position control in n1 and n2; 0 altitude only, thrust axis vertical",
-              minimum=0, maximum=1, integer=True),
-    Parameter("yaw_mode", "1", "0 yaw open loop (psi_d = measured yaw); 1 hold psi_ref",
-              minimum=0, maximum=1, integer=True),
-    Parameter("psi_ref", "rad", "desired yaw when yaw_mode = 1"),
-    Parameter("start1", "m", "reference start point on the table, n1"),
-    Parameter("start2", "m", "reference start point on the table, n2"),
-    Parameter("hover1", "m", "hover point, n1"),
-    Parameter("hover2", "m", "hover point, n2"),
-    Parameter("hover3", "m", "hover point, n3 (height above the table)", positive=True),
-    Parameter("land3", "m", "final reference height (below 0 presses the robot onto the table)", maximum=0.0),
-    Parameter("t_takeoff", "s", "time the power comes on and the climb starts", minimum=0.0),
-    Parameter("t_climb", "s", "duration of the climb", positive=True),
-    Parameter("t_land", "s", "time the descent starts", minimum=0.0),
-    Parameter("t_descent", "s", "duration of the descent", positive=True),
-    Parameter("t_off", "s", "time the power is switched off after landing", minimum=0.0),
-    Parameter("box1", "m", "safety box half-width about the hover point, n1", positive=True),
-    Parameter("box2", "m", "safety box half-width about the hover point, n2", positive=True),
-    Parameter("box3", "m", "safety box ceiling above the table", positive=True),
-    Parameter("tilt_limit", "rad", "largest tilt of b3 from the vertical before the power is cut",
-              positive=True, maximum=3.1416),
-    Parameter("period", "s", "control period", positive=True),
+    (Parameter("m", "kg", "mass the controller assumes", positive=True),)
+    + _per_axis("Kp", "N/m", "position gain")
+    + _per_axis("Kd", "N.s/m", "velocity gain")
+    + _per_axis("Ki", "N/(m.s)", "integral gain")
+    + _per_axis("K1_", "N.m", "attitude gain (EQ09 K1)")
+    + _per_axis("K2_", "N.m.s", "angular rate gain (EQ09 K2)")
+    + (
+        Parameter("integral_limit", "N", "largest magnitude of Ki int(e) per axis (anti-windup)", minimum=0.0),
+        Parameter("airborne_altitude", "m", "measured altitude above which the integral runs", minimum=0.0),
+        Parameter(
+            "lateral_control",
+            "1",
+            "1 position control in n1 and n2; 0 altitude only, thrust axis vertical",
+            minimum=0,
+            maximum=1,
+            integer=True,
+        ),
+        Parameter(
+            "yaw_mode",
+            "1",
+            "0 yaw open loop (psi_d = measured yaw); 1 hold psi_ref",
+            minimum=0,
+            maximum=1,
+            integer=True,
+        ),
+        Parameter("psi_ref", "rad", "desired yaw when yaw_mode = 1"),
+        Parameter("start1", "m", "reference start point on the table, n1"),
+        Parameter("start2", "m", "reference start point on the table, n2"),
+        Parameter("hover1", "m", "hover point, n1"),
+        Parameter("hover2", "m", "hover point, n2"),
+        Parameter("hover3", "m", "hover point, n3 (height above the table)", positive=True),
+        Parameter("land3", "m", "final reference height (below 0 presses the robot onto the table)", maximum=0.0),
+        Parameter("t_takeoff", "s", "time the power comes on and the climb starts", minimum=0.0),
+        Parameter("t_climb", "s", "duration of the climb", positive=True),
+        Parameter("t_land", "s", "time the descent starts", minimum=0.0),
+        Parameter("t_descent", "s", "duration of the descent", positive=True),
+        Parameter("t_off", "s", "time the power is switched off after landing", minimum=0.0),
+        Parameter("box1", "m", "safety box half-width about the hover point, n1", positive=True),
+        Parameter("box2", "m", "safety box half-width about the hover point, n2", positive=True),
+        Parameter("box3", "m", "safety box ceiling above the table", positive=True),
+        Parameter(
+            "tilt_limit",
+            "rad",
+            "largest tilt of b3 from the vertical before the power is cut",
+            positive=True,
+            maximum=3.1416,
+        ),
+        Parameter("period", "s", "control period", positive=True),
+    )
 )
 
 
@@ -87,8 +109,10 @@ class Reference:
         self.t_takeoff, self.t_climb = p["t_takeoff"], p["t_climb"]
         self.t_land, self.t_descent = p["t_land"], p["t_descent"]
         if self.t_land < self.t_takeoff + self.t_climb:
-            raise ValueError(f"parameter t_land = {self.t_land} is before the climb ends "
-                             f"(t_takeoff + t_climb = {self.t_takeoff + self.t_climb})")
+            raise ValueError(
+                f"parameter t_land = {self.t_land} is before the climb ends "
+                f"(t_takeoff + t_climb = {self.t_takeoff + self.t_climb})"
+            )
 
     def __call__(self, t):
         if t < self.t_land:
@@ -103,9 +127,11 @@ class Reference:
         s, ds, dds = smooth_step(tau)
         d1, d2, d3 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
         ds, dds = ds / T, dds / (T * T)
-        return ((a[0] + d1 * s, a[1] + d2 * s, a[2] + d3 * s),
-                (d1 * ds, d2 * ds, d3 * ds),
-                (d1 * dds, d2 * dds, d3 * dds))
+        return (
+            (a[0] + d1 * s, a[1] + d2 * s, a[2] + d3 * s),
+            (d1 * ds, d2 * ds, d3 * ds),
+            (d1 * dds, d2 * dds, d3 * dds),
+        )
 
 
 class Controller:
@@ -167,10 +193,12 @@ class Controller:
         qe = quat.multiply(quat.conjugate(desired_attitude(fa, psi)), q)
         sign = 1.0 if qe[0] >= 0.0 else -1.0
         K1, K2 = self.K1, self.K2
-        self.wrench = (f,
-                       -K1[0] * sign * qe[1] - K2[0] * w[0],
-                       -K1[1] * sign * qe[2] - K2[1] * w[1],
-                       -K1[2] * sign * qe[3] - K2[2] * w[2])
+        self.wrench = (
+            f,
+            -K1[0] * sign * qe[1] - K2[0] * w[0],
+            -K1[1] * sign * qe[2] - K2[1] * w[1],
+            -K1[2] * sign * qe[3] - K2[2] * w[2],
+        )
         return self.wrench
 
     def sample(self, t, measured):
@@ -198,7 +226,7 @@ def desired_attitude(fa, psi):
     c = (-sin(psi), cos(psi), 0.0)
     b1 = (c[1] * b3[2] - c[2] * b3[1], c[2] * b3[0] - c[0] * b3[2], c[0] * b3[1] - c[1] * b3[0])
     n1 = sqrt(b1[0] * b1[0] + b1[1] * b1[1] + b1[2] * b1[2])
-    if n1 < 1e-9:               # thrust axis horizontal along c: any b1 normal to b3 will do
+    if n1 < 1e-9:  # thrust axis horizontal along c: any b1 normal to b3 will do
         b1 = (cos(psi), sin(psi), 0.0)
         n1 = 1.0
     b1 = (b1[0] / n1, b1[1] / n1, b1[2] / n1)
@@ -207,18 +235,29 @@ def desired_attitude(fa, psi):
 
 
 AXES = (1, 2, 3)
-register(Component(
-    "controller", "Controller",
-    "EQ08-EQ14 attitude and position controller with its reference and safety supervisor",
-    Controller, PARAMETERS,
-    inputs=(*(Port(f"r{i}", "m", f"measured position, n{i}") for i in AXES),
+register(
+    Component(
+        "controller",
+        "Controller",
+        "EQ08-EQ14 attitude and position controller with its reference and safety supervisor",
+        Controller,
+        PARAMETERS,
+        inputs=(
+            *(Port(f"r{i}", "m", f"measured position, n{i}") for i in AXES),
             *(Port(f"v{i}", "m/s", f"estimated velocity, n{i}") for i in AXES),
-            *(Port(f"q{i}", "1", f"measured attitude quaternion, component {i}", 1.0 if i == 0 else 0.0)
-              for i in (0, 1, 2, 3)),
-            *(Port(f"w{i}", "rad/s", f"estimated angular velocity, b{i}") for i in AXES)),
-    outputs=(Port("f", "N", "commanded thrust along b3"),
-             *(Port(f"tau{i}", "N.m", f"commanded torque about b{i}") for i in AXES),
-             *(Port(f"rd{i}", "m", f"reference position, n{i}") for i in AXES),
-             Port("safety_cutoff", "1", "1 once the supervisor has cut the power (latched), else 0"),
-             Port("cutoff_reason", "1", "0 none, 1 left the safety box, 2 tilted past the limit")),
-    sampled=True))
+            *(
+                Port(f"q{i}", "1", f"measured attitude quaternion, component {i}", 1.0 if i == 0 else 0.0)
+                for i in (0, 1, 2, 3)
+            ),
+            *(Port(f"w{i}", "rad/s", f"estimated angular velocity, b{i}") for i in AXES),
+        ),
+        outputs=(
+            Port("f", "N", "commanded thrust along b3"),
+            *(Port(f"tau{i}", "N.m", f"commanded torque about b{i}") for i in AXES),
+            *(Port(f"rd{i}", "m", f"reference position, n{i}") for i in AXES),
+            Port("safety_cutoff", "1", "1 once the supervisor has cut the power (latched), else 0"),
+            Port("cutoff_reason", "1", "0 none, 1 left the safety box, 2 tilted past the limit"),
+        ),
+        sampled=True,
+    )
+)

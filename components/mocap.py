@@ -6,6 +6,7 @@ A dropped frame holds the last output and raises the dropout flag. Velocities co
 low-pass derivative lambda s / (s + lambda), discretised exactly for the held frames, on
 position (v) and on the sign-continuous quaternion (q', then (0, w) = 2 q^-1 * q').
 """
+
 from collections import deque
 from math import exp, isfinite
 
@@ -21,8 +22,13 @@ PARAMETERS = (
     Parameter("latency", "1", "delay of a frame, in whole frames", minimum=0, maximum=100, integer=True),
     Parameter("dropout_probability", "1", "probability that a frame is missed", minimum=0.0, maximum=1.0),
     Parameter("seed", "1", "seed of the noise generator (its low 31 bits)", minimum=0, integer=True),
-    Parameter("seed_high", "1", "high part of the seed: the generator's seed is seed + 2^31 seed_high",
-              minimum=0, integer=True),
+    Parameter(
+        "seed_high",
+        "1",
+        "high part of the seed: the generator's seed is seed + 2^31 seed_high",
+        minimum=0,
+        integer=True,
+    ),
     Parameter("lambda", "rad/s", "bandwidth of the low-pass derivative filter", positive=True),
     Parameter("period", "s", "frame period", positive=True),
 )
@@ -67,7 +73,7 @@ class MotionCapture:
         p = check(PARAMETERS, params)
         self.sigma_r, self.sigma_a = p["sigma_r"], p["sigma_a"]
         self.dropout_probability = p["dropout_probability"]
-        self.rng = np.random.Generator(np.random.PCG64(p["seed"] + 2 ** 31 * p["seed_high"]))
+        self.rng = np.random.Generator(np.random.PCG64(p["seed"] + 2**31 * p["seed_high"]))
         self.delay_line = deque(maxlen=p["latency"] + 1)
         self.position_filter = DerivativeFilter(p["lambda"], p["period"])
         self.attitude_filter = DerivativeFilter(p["lambda"], p["period"])
@@ -115,16 +121,30 @@ class MotionCapture:
 
 
 AXES = (1, 2, 3)
-register(Component(
-    "mocap", "Mocap", "Motion capture of the true pose, with latency, seeded noise and low-pass derivative filters",
-    MotionCapture, PARAMETERS,
-    inputs=(*(Port(f"r{i}", "m", f"true position, n{i}") for i in AXES),
-            *(Port(f"q{i}", "1", f"true attitude quaternion, component {i}", 1.0 if i == 0 else 0.0)
-              for i in (0, 1, 2, 3))),
-    outputs=(*(Port(f"r{i}_meas", "m", f"measured position, n{i}") for i in AXES),
-             *(Port(f"q{i}_meas", "1", f"measured attitude quaternion, component {i} (sign-continuous)")
-               for i in (0, 1, 2, 3)),
-             *(Port(f"v{i}_est", "m/s", f"estimated velocity, n{i}") for i in AXES),
-             *(Port(f"w{i}_est", "rad/s", f"estimated angular velocity, b{i}") for i in AXES),
-             Port("dropout", "1", "1 when the last frame was missed and the previous one is held, else 0")),
-    sampled=True))
+register(
+    Component(
+        "mocap",
+        "Mocap",
+        "Motion capture of the true pose, with latency, seeded noise and low-pass derivative filters",
+        MotionCapture,
+        PARAMETERS,
+        inputs=(
+            *(Port(f"r{i}", "m", f"true position, n{i}") for i in AXES),
+            *(
+                Port(f"q{i}", "1", f"true attitude quaternion, component {i}", 1.0 if i == 0 else 0.0)
+                for i in (0, 1, 2, 3)
+            ),
+        ),
+        outputs=(
+            *(Port(f"r{i}_meas", "m", f"measured position, n{i}") for i in AXES),
+            *(
+                Port(f"q{i}_meas", "1", f"measured attitude quaternion, component {i} (sign-continuous)")
+                for i in (0, 1, 2, 3)
+            ),
+            *(Port(f"v{i}_est", "m/s", f"estimated velocity, n{i}") for i in AXES),
+            *(Port(f"w{i}_est", "rad/s", f"estimated angular velocity, b{i}") for i in AXES),
+            Port("dropout", "1", "1 when the last frame was missed and the previous one is held, else 0"),
+        ),
+        sampled=True,
+    )
+)

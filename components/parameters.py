@@ -4,19 +4,32 @@ Each component declares its parameters once, as a tuple of `Parameter`; the FMU 
 turn them into FMI parameters, and `check` refuses a value outside its physical range
 with a message that names the parameter and the value.
 """
+
 from dataclasses import dataclass
 from math import isfinite
 
-FMI_INTEGER_MIN, FMI_INTEGER_MAX = -2 ** 31, 2 ** 31 - 1     # fmi2Integer is a C int
+FMI_INTEGER_MIN, FMI_INTEGER_MAX = -(2**31), 2**31 - 1  # fmi2Integer is a C int
 
 # Every unit the rig uses -> exponents of the SI base units (FMI 2.0 and SSP BaseUnit attributes).
 BASE_UNITS = {
-    "1": {}, "s": {"s": 1}, "Hz": {"s": -1}, "m": {"m": 1}, "m/s": {"m": 1, "s": -1},
-    "kg": {"kg": 1}, "kg.m2": {"kg": 1, "m": 2}, "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1},
-    "N": {"kg": 1, "m": 1, "s": -2}, "N.m": {"kg": 1, "m": 2, "s": -2},
-    "N.s/m": {"kg": 1, "s": -1}, "N.m.s": {"kg": 1, "m": 2, "s": -1},
-    "N/m": {"kg": 1, "s": -2}, "N.s2/rad2": {"kg": 1, "m": 1, "rad": -2}, "N/(m.s)": {"kg": 1, "s": -3},
-    "V": {"kg": 1, "m": 2, "s": -3, "A": -1}, "rad/V": {"rad": 1, "kg": -1, "m": -2, "s": 3, "A": 1},
+    "1": {},
+    "s": {"s": 1},
+    "Hz": {"s": -1},
+    "m": {"m": 1},
+    "m/s": {"m": 1, "s": -1},
+    "kg": {"kg": 1},
+    "kg.m2": {"kg": 1, "m": 2},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "N.s/m": {"kg": 1, "s": -1},
+    "N.m.s": {"kg": 1, "m": 2, "s": -1},
+    "N/m": {"kg": 1, "s": -2},
+    "N.s2/rad2": {"kg": 1, "m": 1, "rad": -2},
+    "N/(m.s)": {"kg": 1, "s": -3},
+    "V": {"kg": 1, "m": 2, "s": -3, "A": -1},
+    "rad/V": {"rad": 1, "kg": -1, "m": -2, "s": 3, "A": 1},
 }
 
 
@@ -25,10 +38,10 @@ class Parameter:
     name: str
     unit: str
     description: str
-    minimum: float | None = None        # inclusive
-    maximum: float | None = None        # inclusive
-    positive: bool = False              # strictly greater than zero
-    integer: bool = False               # an FMI Integer (a mode, a count, a seed)
+    minimum: float | None = None  # inclusive
+    maximum: float | None = None  # inclusive
+    positive: bool = False  # strictly greater than zero
+    integer: bool = False  # an FMI Integer (a mode, a count, a seed)
 
     def check(self, value):
         """Raise ValueError unless `value` is admissible for this parameter."""
@@ -38,8 +51,10 @@ class Parameter:
             if isinstance(value, bool) or int(value) != value:
                 raise ValueError(f"parameter {self.name} = {value!r} must be an integer")
             if not FMI_INTEGER_MIN <= value <= FMI_INTEGER_MAX:
-                raise ValueError(f"parameter {self.name} = {value!r} is outside an FMI Integer's range "
-                                 f"[{FMI_INTEGER_MIN}, {FMI_INTEGER_MAX}]")
+                raise ValueError(
+                    f"parameter {self.name} = {value!r} is outside an FMI Integer's range "
+                    f"[{FMI_INTEGER_MIN}, {FMI_INTEGER_MAX}]"
+                )
         if self.positive and not value > 0:
             raise ValueError(f"parameter {self.name} = {value!r} must be > 0 ({self.unit})")
         if self.minimum is not None and value < self.minimum:
@@ -68,8 +83,9 @@ def check(declared, values):
 
 def matrix_parameters(prefix, what, unit):
     """The 16 entries of a 4 x 4 map, `prefix11` .. `prefix44`, row-major."""
-    return tuple(Parameter(f"{prefix}{i}{j}", unit, f"{what}, row {i} column {j}")
-                 for i in range(1, 5) for j in range(1, 5))
+    return tuple(
+        Parameter(f"{prefix}{i}{j}", unit, f"{what}, row {i} column {j}") for i in range(1, 5) for j in range(1, 5)
+    )
 
 
 def matrix(values, prefix):

@@ -17,6 +17,7 @@ wrench enters RK4 at each internal step's start, middle and end, where the wings
 
 State: r (m, inertial), v = r' (m/s, inertial), q (body to inertial), w (rad/s, body).
 """
+
 from math import ceil, isfinite
 
 from . import quaternion as quat
@@ -24,29 +25,39 @@ from . import wings
 from .parameters import Parameter, check, matrix, matrix_parameters
 from .registry import Component, Port, register
 
-G = 9.80665            # m/s^2, standard gravity
+G = 9.80665  # m/s^2, standard gravity
 WING_AVERAGED = 0
 WING_FLAPPING = 1
 
 PARAMETERS = (
-    Parameter("m", "kg", "total mass", positive=True),
-    Parameter("J1", "kg.m2", "moment of inertia about b1 (roll)", positive=True),
-    Parameter("J2", "kg.m2", "moment of inertia about b2 (pitch)", positive=True),
-    Parameter("J3", "kg.m2", "moment of inertia about b3 (yaw)", positive=True),
-    Parameter("b_w", "N.s/m", "stroke-averaged wing drag coefficient (0 switches drag off)", minimum=0.0),
-    Parameter("z_w", "m", "height of the wings' mean centre of pressure above the centre of mass"),
-    Parameter("c_yaw", "N.m.s", "yaw damping coefficient (0 switches it off)", minimum=0.0),
-    Parameter("tau_offset1", "N.m", "constant body torque about b1 from fabrication asymmetry"),
-    Parameter("tau_offset2", "N.m", "constant body torque about b2 from fabrication asymmetry"),
-    Parameter("tau_offset3", "N.m", "constant body torque about b3 from fabrication asymmetry"),
-    Parameter("r1_start", "m", "initial position on the table, n1"),
-    Parameter("r2_start", "m", "initial position on the table, n2"),
-    Parameter("yaw_start", "rad", "initial heading on the table"),
-    Parameter("wing_model", "1", "wing model: 0 stroke-averaged map (level 0), 1 flapping-resolved (level 1)",
-              minimum=0, maximum=1, integer=True),
-    Parameter("dt_internal", "s", "largest internal integration step (RK4)", positive=True, maximum=0.01),
-    Parameter("period", "s", "communication step the plant is designed for", positive=True),
-) + matrix_parameters("M_true", "true actuation map (f in N, tau in N.m, per command unit)", "1") + wings.PARAMETERS
+    (
+        Parameter("m", "kg", "total mass", positive=True),
+        Parameter("J1", "kg.m2", "moment of inertia about b1 (roll)", positive=True),
+        Parameter("J2", "kg.m2", "moment of inertia about b2 (pitch)", positive=True),
+        Parameter("J3", "kg.m2", "moment of inertia about b3 (yaw)", positive=True),
+        Parameter("b_w", "N.s/m", "stroke-averaged wing drag coefficient (0 switches drag off)", minimum=0.0),
+        Parameter("z_w", "m", "height of the wings' mean centre of pressure above the centre of mass"),
+        Parameter("c_yaw", "N.m.s", "yaw damping coefficient (0 switches it off)", minimum=0.0),
+        Parameter("tau_offset1", "N.m", "constant body torque about b1 from fabrication asymmetry"),
+        Parameter("tau_offset2", "N.m", "constant body torque about b2 from fabrication asymmetry"),
+        Parameter("tau_offset3", "N.m", "constant body torque about b3 from fabrication asymmetry"),
+        Parameter("r1_start", "m", "initial position on the table, n1"),
+        Parameter("r2_start", "m", "initial position on the table, n2"),
+        Parameter("yaw_start", "rad", "initial heading on the table"),
+        Parameter(
+            "wing_model",
+            "1",
+            "wing model: 0 stroke-averaged map (level 0), 1 flapping-resolved (level 1)",
+            minimum=0,
+            maximum=1,
+            integer=True,
+        ),
+        Parameter("dt_internal", "s", "largest internal integration step (RK4)", positive=True, maximum=0.01),
+        Parameter("period", "s", "communication step the plant is designed for", positive=True),
+    )
+    + matrix_parameters("M_true", "true actuation map (f in N, tau in N.m, per command unit)", "1")
+    + wings.PARAMETERS
+)
 
 
 class Plant:
@@ -63,8 +74,18 @@ class Plant:
         self.constants = (self.m, *self.J, self.b_w, self.z_w, self.c_yaw, *self.tau_offset)
         self.dt_internal = p["dt_internal"]
         # state = (r, v, q, w): 13 floats, one list, so that a step packs nothing
-        self.state = [p["r1_start"], p["r2_start"], 0.0, 0.0, 0.0, 0.0,
-                      *quat.from_axis_angle((0.0, 0.0, 1.0), p["yaw_start"]), 0.0, 0.0, 0.0]
+        self.state = [
+            p["r1_start"],
+            p["r2_start"],
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            *quat.from_axis_angle((0.0, 0.0, 1.0), p["yaw_start"]),
+            0.0,
+            0.0,
+            0.0,
+        ]
         self.on_table = True
         self.wrench = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
@@ -74,15 +95,21 @@ class Plant:
     w = property(lambda self: tuple(self.state[10:13]), lambda self, x: self._set(10, x), doc="body rates (rad/s)")
 
     def _set(self, first, values):
-        self.state[first:first + len(values)] = values
+        self.state[first : first + len(values)] = values
 
     def averaged_wrench(self, a):
         """Level 0: body force and torque (F1, F2, F3, tau1, tau2, tau3) in N and N m from the
         command channels a1..a4, F = f b3 with (f, tau) = M_true a."""
         a1, a2, a3, a4 = a
         (m11, m12, m13, m14), (m21, m22, m23, m24), (m31, m32, m33, m34), (m41, m42, m43, m44) = self.M_true
-        return (0.0, 0.0, m11 * a1 + m12 * a2 + m13 * a3 + m14 * a4, m21 * a1 + m22 * a2 + m23 * a3 + m24 * a4,
-                m31 * a1 + m32 * a2 + m33 * a3 + m34 * a4, m41 * a1 + m42 * a2 + m43 * a3 + m44 * a4)
+        return (
+            0.0,
+            0.0,
+            m11 * a1 + m12 * a2 + m13 * a3 + m14 * a4,
+            m21 * a1 + m22 * a2 + m23 * a3 + m24 * a4,
+            m31 * a1 + m32 * a2 + m33 * a3 + m34 * a4,
+            m41 * a1 + m42 * a2 + m43 * a3 + m44 * a4,
+        )
 
     def step(self, a, u, h):
         """Advance by h seconds with the command channels a (level 0) or the drive voltages u
@@ -101,7 +128,7 @@ class Plant:
             if self.on_table and not self._lifts_off():
                 continue
             self.on_table = False
-            self._rk4(dt, *wrenches[2 * k:2 * k + 3])
+            self._rk4(dt, *wrenches[2 * k : 2 * k + 3])
             if self.state[2] <= 0.0:
                 self._touch_down()
         self.wrench = wrenches[-1]
@@ -150,17 +177,21 @@ class Plant:
         T1 = t1 + o1 - z * Fd2
         T2 = t2 + o2 + z * Fd1
         T3 = t3 + o3 - c_yaw * w3
-        return (v1, v2, v3,
-                (R11 * B1 + R12 * B2 + R13 * F3) / m,
-                (R21 * B1 + R22 * B2 + R23 * F3) / m,
-                (R31 * B1 + R32 * B2 + R33 * F3) / m - G,
-                0.5 * (-q1 * w1 - q2 * w2 - q3 * w3),
-                0.5 * (q0 * w1 + q2 * w3 - q3 * w2),
-                0.5 * (q0 * w2 - q1 * w3 + q3 * w1),
-                0.5 * (q0 * w3 + q1 * w2 - q2 * w1),
-                (T1 - (J3 - J2) * w2 * w3) / J1,
-                (T2 - (J1 - J3) * w3 * w1) / J2,
-                (T3 - (J2 - J1) * w1 * w2) / J3)
+        return (
+            v1,
+            v2,
+            v3,
+            (R11 * B1 + R12 * B2 + R13 * F3) / m,
+            (R21 * B1 + R22 * B2 + R23 * F3) / m,
+            (R31 * B1 + R32 * B2 + R33 * F3) / m - G,
+            0.5 * (-q1 * w1 - q2 * w2 - q3 * w3),
+            0.5 * (q0 * w1 + q2 * w3 - q3 * w2),
+            0.5 * (q0 * w2 - q1 * w3 + q3 * w1),
+            0.5 * (q0 * w3 + q1 * w2 - q2 * w1),
+            (T1 - (J3 - J2) * w2 * w3) / J1,
+            (T2 - (J1 - J3) * w3 * w1) / J2,
+            (T3 - (J2 - J1) * w1 * w2) / J3,
+        )
 
     def _rk4(self, dt, start, middle, end):
         """One RK4 step of dt seconds; the wings' wrench at the step's start, middle and end."""
@@ -177,16 +208,27 @@ class Plant:
 
 
 AXES = (1, 2, 3)
-register(Component(
-    "plant", "Plant",
-    "Rigid body of a flapping-wing robot on a table, with stroke-averaged (level 0) or flapping (level 1) wings",
-    Plant, PARAMETERS,
-    inputs=(*(Port(f"a{i}", "1", f"wing command channel {i} (rad for RoboBee, V for Bee+)") for i in (1, 2, 3, 4)),
-            *(Port(f"u{i}", "V", f"drive voltage of actuator {i} (flapping-resolved wings)") for i in (1, 2, 3, 4))),
-    outputs=(*(Port(f"r{i}", "m", f"position of the centre of mass, n{i}", continuous=True) for i in AXES),
-             *(Port(f"v{i}", "m/s", f"velocity, n{i}", continuous=True) for i in AXES),
-             *(Port(f"q{i}", "1", f"attitude quaternion, component {i} (scalar first)", continuous=True)
-               for i in (0, 1, 2, 3)),
-             *(Port(f"w{i}", "rad/s", f"angular velocity in the body frame, b{i}", continuous=True) for i in AXES),
-             Port("airborne", "1", "1 while off the table, else 0")),
-    sampled=False))
+register(
+    Component(
+        "plant",
+        "Plant",
+        "Rigid body of a flapping-wing robot on a table, with stroke-averaged (level 0) or flapping (level 1) wings",
+        Plant,
+        PARAMETERS,
+        inputs=(
+            *(Port(f"a{i}", "1", f"wing command channel {i} (rad for RoboBee, V for Bee+)") for i in (1, 2, 3, 4)),
+            *(Port(f"u{i}", "V", f"drive voltage of actuator {i} (flapping-resolved wings)") for i in (1, 2, 3, 4)),
+        ),
+        outputs=(
+            *(Port(f"r{i}", "m", f"position of the centre of mass, n{i}", continuous=True) for i in AXES),
+            *(Port(f"v{i}", "m/s", f"velocity, n{i}", continuous=True) for i in AXES),
+            *(
+                Port(f"q{i}", "1", f"attitude quaternion, component {i} (scalar first)", continuous=True)
+                for i in (0, 1, 2, 3)
+            ),
+            *(Port(f"w{i}", "rad/s", f"angular velocity in the body frame, b{i}", continuous=True) for i in AXES),
+            Port("airborne", "1", "1 while off the table, else 0"),
+        ),
+        sampled=False,
+    )
+)

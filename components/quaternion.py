@@ -4,6 +4,7 @@ A quaternion q = (q0, q1, q2, q3) maps body vectors to inertial ones: x_N = R(q)
 Everything works on plain tuples of floats: the rig calls these 2000 times a second and
 numpy's per-call overhead on 3-vectors is larger than the arithmetic.
 """
+
 from math import asin, atan2, cos, sin, sqrt
 
 IDENTITY = (1.0, 0.0, 0.0, 0.0)
@@ -13,10 +14,12 @@ def multiply(a, b):
     """Hamilton product a * b."""
     a0, a1, a2, a3 = a
     b0, b1, b2, b3 = b
-    return (a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
-            a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
-            a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
-            a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0)
+    return (
+        a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
+        a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
+        a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
+        a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0,
+    )
 
 
 def conjugate(q):
@@ -46,9 +49,11 @@ def from_rotation_vector(v):
 def to_matrix(q):
     """Rotation matrix R(q) as a tuple of rows (body to inertial)."""
     q0, q1, q2, q3 = q
-    return ((1 - 2 * (q2 * q2 + q3 * q3), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)),
-            (2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1 * q1 + q3 * q3), 2 * (q2 * q3 - q0 * q1)),
-            (2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1 * q1 + q2 * q2)))
+    return (
+        (1 - 2 * (q2 * q2 + q3 * q3), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)),
+        (2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1 * q1 + q3 * q3), 2 * (q2 * q3 - q0 * q1)),
+        (2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1 * q1 + q2 * q2)),
+    )
 
 
 def from_matrix(R):
@@ -77,9 +82,10 @@ def from_matrix(R):
 
 def from_euler_zyx(yaw, pitch, roll):
     """Quaternion of the ZYX (yaw, then pitch, then roll) Euler angles (rad)."""
-    return multiply(multiply(from_axis_angle((0.0, 0.0, 1.0), yaw),
-                             from_axis_angle((0.0, 1.0, 0.0), pitch)),
-                    from_axis_angle((1.0, 0.0, 0.0), roll))
+    return multiply(
+        multiply(from_axis_angle((0.0, 0.0, 1.0), yaw), from_axis_angle((0.0, 1.0, 0.0), pitch)),
+        from_axis_angle((1.0, 0.0, 0.0), roll),
+    )
 
 
 def to_euler_zyx(q):

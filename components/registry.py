@@ -11,6 +11,7 @@ A model (no FMI in it) is built from its parameter values and offers
 - a sampled model (a discrete FMU, `sampled=True`): `sample(t, inputs)`, called at every instant
   k * period; a continuous one: `advance(h, inputs)`, integrating over a communication step h.
 """
+
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,26 +21,27 @@ from .parameters import Parameter
 @dataclass(frozen=True)
 class Port:
     """An input or output: a Real with a unit (components.parameters.BASE_UNITS)."""
+
     name: str
     unit: str
     description: str
-    start: float = 0.0              # an input's value before its first exchange
-    continuous: bool = False        # an output that varies continuously (else it changes at samples)
+    start: float = 0.0  # an input's value before its first exchange
+    continuous: bool = False  # an output that varies continuously (else it changes at samples)
 
 
 @dataclass(frozen=True)
 class Component:
-    name: str                       # in the system: the SSP component and the result columns' prefix
-    fmu: str                        # the FMU's model identifier; its wrapper is fmus/<fmu>.py
+    name: str  # in the system: the SSP component and the result columns' prefix
+    fmu: str  # the FMU's model identifier; its wrapper is fmus/<fmu>.py
     description: str
-    model: type                     # model(parameters: dict) -> an object as described above
+    model: type  # model(parameters: dict) -> an object as described above
     parameters: tuple[Parameter, ...]
     inputs: tuple[Port, ...]
     outputs: tuple[Port, ...]
-    sampled: bool                   # sample(t, inputs) at k * period, else advance(h, inputs)
-    defaults: dict = field(default_factory=dict)    # parameter values where no robot gives them
+    sampled: bool  # sample(t, inputs) at k * period, else advance(h, inputs)
+    defaults: dict = field(default_factory=dict)  # parameter values where no robot gives them
     sources: tuple[Path, ...] = ()  # files its FMU bundles besides fwmav.components and the wrapper base
-    wrapper: Path | None = None     # its pythonfmu script, if not fmus/<fmu>.py
+    wrapper: Path | None = None  # its pythonfmu script, if not fmus/<fmu>.py
 
     def build(self, values: dict):
         """The model for these parameter values (its constructor checks them: ValueError naming one)."""
@@ -47,7 +49,7 @@ class Component:
 
 
 REGISTRY: dict[str, Component] = {}
-CONNECTIONS: list[tuple[str, str, str, str]] = []      # (from component, output, to component, input)
+CONNECTIONS: list[tuple[str, str, str, str]] = []  # (from component, output, to component, input)
 
 
 def register(component: Component, connections=()) -> Component:

@@ -1,11 +1,12 @@
 """The rig: the four components, registered in this order (the order of the result's columns),
 and their wiring, plant -> mocap -> controller -> actuation -> plant."""
+
 from importlib import import_module
 
 from .registry import REGISTRY, connect
 
 PARTS = ("plant", "actuation", "mocap", "controller")
-for _part in PARTS:                     # each registers itself when imported
+for _part in PARTS:  # each registers itself when imported
     import_module(f"{__package__}.{_part}")
 
 connect(
@@ -26,4 +27,5 @@ def defaults(name: str) -> dict:
     """A registered component's default parameter values, as its FMU declares them: RoboBee's, or
     the component's own for a part no robot has."""
     from .robots import robobee  # the robots build on the components: import late
+
     return {**REGISTRY[name].defaults, **robobee().get(name, {})}

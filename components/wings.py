@@ -19,6 +19,7 @@ The centre of pressure is p = h_i + r_cp e_s. The quasi-steady forces there are 
 c_L phi'^2 along the stroke-plane normal n = T_i b3 and the drag -c_D phi'|phi'| along the
 stroke direction e_t = de_s/dphi; the torque about the centre of mass is p x F.
 """
+
 from math import cos, pi, sin
 
 import numpy as np
@@ -34,17 +35,31 @@ PARAMETERS = (
     Parameter("r_cp", "m", "distance from a wing's hinge to its centre of pressure", minimum=0.0),
     Parameter("c_L", "N.s2/rad2", "lift coefficient: lift = c_L phi'^2", minimum=0.0),
     Parameter("c_D", "N.s2/rad2", "drag coefficient: drag = c_D phi'|phi'|", minimum=0.0),
-) + tuple(p for i in range(1, WING_COUNT + 1) for p in (
-    Parameter(f"wing{i}_gain", "rad/V", f"static stroke gain of wing {i} (0: no wing)", minimum=0.0),
-    Parameter(f"wing{i}_x", "m", f"hinge of wing {i}, b1"),
-    Parameter(f"wing{i}_y", "m", f"hinge of wing {i}, b2"),
-    Parameter(f"wing{i}_z", "m", f"hinge of wing {i}, b3"),
-    Parameter(f"wing{i}_side", "1", f"+1 if wing {i} spans towards +b2, -1 towards -b2", minimum=-1.0, maximum=1.0),
-    Parameter(f"wing{i}_sweep", "1", f"+1 if a positive stroke moves wing {i} towards +b1, -1 mirrored",
-              minimum=-1.0, maximum=1.0),
-    Parameter(f"wing{i}_tilt", "rad", f"inclination of wing {i}'s stroke plane (positive: positive yaw torque)",
-              minimum=-pi / 2, maximum=pi / 2),
-))
+) + tuple(
+    p
+    for i in range(1, WING_COUNT + 1)
+    for p in (
+        Parameter(f"wing{i}_gain", "rad/V", f"static stroke gain of wing {i} (0: no wing)", minimum=0.0),
+        Parameter(f"wing{i}_x", "m", f"hinge of wing {i}, b1"),
+        Parameter(f"wing{i}_y", "m", f"hinge of wing {i}, b2"),
+        Parameter(f"wing{i}_z", "m", f"hinge of wing {i}, b3"),
+        Parameter(f"wing{i}_side", "1", f"+1 if wing {i} spans towards +b2, -1 towards -b2", minimum=-1.0, maximum=1.0),
+        Parameter(
+            f"wing{i}_sweep",
+            "1",
+            f"+1 if a positive stroke moves wing {i} towards +b1, -1 mirrored",
+            minimum=-1.0,
+            maximum=1.0,
+        ),
+        Parameter(
+            f"wing{i}_tilt",
+            "rad",
+            f"inclination of wing {i}'s stroke plane (positive: positive yaw torque)",
+            minimum=-pi / 2,
+            maximum=pi / 2,
+        ),
+    )
+)
 
 
 class Wings:
@@ -58,19 +73,28 @@ class Wings:
         self.w_r = 2 * pi * p["stroke_frequency"]
         self.zeta = p["stroke_damping"]
         self.r_cp, self.c_L, self.c_D = p["r_cp"], p["c_L"], p["c_D"]
-        self.wings = []                     # (gain, hinge, side, sweep, cos tilt, sin tilt) of each wing
+        self.wings = []  # (gain, hinge, side, sweep, cos tilt, sin tilt) of each wing
         for i in range(1, WING_COUNT + 1):
             if p[f"wing{i}_gain"] > 0:
                 tilt = p[f"wing{i}_tilt"]
-                self.wings.append((i - 1, p[f"wing{i}_gain"], (p[f"wing{i}_x"], p[f"wing{i}_y"], p[f"wing{i}_z"]),
-                                   p[f"wing{i}_side"], p[f"wing{i}_sweep"], cos(tilt), sin(tilt)))
-        self.stroke = [[0.0, 0.0] for _ in self.wings]      # (phi in rad, phi' in rad/s) of each wing
+                self.wings.append(
+                    (
+                        i - 1,
+                        p[f"wing{i}_gain"],
+                        (p[f"wing{i}_x"], p[f"wing{i}_y"], p[f"wing{i}_z"]),
+                        p[f"wing{i}_side"],
+                        p[f"wing{i}_sweep"],
+                        cos(tilt),
+                        sin(tilt),
+                    )
+                )
+        self.stroke = [[0.0, 0.0] for _ in self.wings]  # (phi in rad, phi' in rad/s) of each wing
         self._transitions = {}
 
     def transition(self, h):
         """E(h) = expm(A h) of the stroke dynamics, as (E11, E12, E21, E22)."""
         if h not in self._transitions:
-            A = np.array([[0.0, 1.0], [-self.w_r ** 2, -2 * self.zeta * self.w_r]])
+            A = np.array([[0.0, 1.0], [-(self.w_r**2), -2 * self.zeta * self.w_r]])
             self._transitions[h] = tuple(expm(A * h).ravel().tolist())
         return self._transitions[h]
 

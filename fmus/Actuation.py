@@ -1,4 +1,5 @@
 """Actuation FMU: the registry's `actuation` (fwmav.components.actuation), its variables, model and rate."""
+
 from fwmav_slave import Fmi2Slave
 
 

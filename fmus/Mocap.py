@@ -1,4 +1,5 @@
 """Mocap FMU: the registry's `mocap` (fwmav.components.mocap), its variables, model and rate."""
+
 from fwmav_slave import Fmi2Slave
 
 

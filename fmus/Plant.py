@@ -1,4 +1,5 @@
 """Plant FMU: the registry's `plant` (fwmav.components.plant), its variables, model and rate."""
+
 from fwmav_slave import Fmi2Slave
 
 

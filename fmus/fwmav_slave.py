@@ -19,6 +19,7 @@ supplies a subclass of pythonfmu's under that name. It adds what pythonfmu 0.7.0
   and every later doStep returns fmi2Discard with the same message. A failing step logs why
   at fmi2Error and returns fmi2Discard.
 """
+
 import ctypes
 import os
 import sys
@@ -46,7 +47,7 @@ class RealWithUnit(Real):
         node = super().to_xml()
         real = node.find("Real")
         real.set("unit", self.unit)
-        if self.start is not None:      # pythonfmu writes %.16g, which does not give the float back
+        if self.start is not None:  # pythonfmu writes %.16g, which does not give the float back
             real.set("start", repr(float(self.start)))
         return node
 
@@ -64,7 +65,7 @@ def _release_pythonfmu_interpreter_state(resources, model_identifier):
     if not sys.platform.startswith("linux") or not resources or not sys.orig_argv:
         return
     library = Path(resources).parent / "binaries" / "linux64" / f"{model_identifier}.so"
-    try:    # RTLD_NOLOAD: only the copy the host has loaded; none while `pythonfmu build` runs
+    try:  # RTLD_NOLOAD: only the copy the host has loaded; none while `pythonfmu build` runs
         handle = ctypes.CDLL(str(library), mode=os.RTLD_NOW | os.RTLD_NOLOAD)
     except OSError:
         return
@@ -75,7 +76,8 @@ def _release_pythonfmu_interpreter_state(resources, model_identifier):
             reset()
     finally:
         from _ctypes import dlclose
-        dlclose(handle._handle)     # give back the reference RTLD_NOLOAD took
+
+        dlclose(handle._handle)  # give back the reference RTLD_NOLOAD took
 
 
 class Fmi2Slave(PythonFmuSlave):
@@ -120,8 +122,12 @@ class Fmi2Slave(PythonFmuSlave):
         self.declared = declared
         self.parameter_vr = {}
         for p in declared:
-            kind = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-                        initial=Fmi2Initial.exact, description=p.description)
+            kind = dict(
+                causality=Fmi2Causality.parameter,
+                variability=Fmi2Variability.fixed,
+                initial=Fmi2Initial.exact,
+                description=p.description,
+            )
             if p.integer:
                 variable = Integer(p.name, **kind)
             else:
@@ -132,8 +138,17 @@ class Fmi2Slave(PythonFmuSlave):
         """The input ports as continuous Real inputs; returns the slice of their values."""
         first = len(self.values)
         for port in ports:
-            self._add(RealWithUnit(port.name, port.unit, causality=Fmi2Causality.input, description=port.description,
-                                   variability=Fmi2Variability.continuous, start=port.start), port.start)
+            self._add(
+                RealWithUnit(
+                    port.name,
+                    port.unit,
+                    causality=Fmi2Causality.input,
+                    description=port.description,
+                    variability=Fmi2Variability.continuous,
+                    start=port.start,
+                ),
+                port.start,
+            )
         return slice(first, len(self.values))
 
     def declare_outputs(self, ports):
@@ -141,8 +156,16 @@ class Fmi2Slave(PythonFmuSlave):
         first = len(self.values)
         for port in ports:
             variability = Fmi2Variability.continuous if port.continuous else Fmi2Variability.discrete
-            self._add(RealWithUnit(port.name, port.unit, causality=Fmi2Causality.output, description=port.description,
-                                   variability=variability), 0.0)
+            self._add(
+                RealWithUnit(
+                    port.name,
+                    port.unit,
+                    causality=Fmi2Causality.output,
+                    description=port.description,
+                    variability=variability,
+                ),
+                0.0,
+            )
         return slice(first, len(self.values))
 
     # -- the model ------------------------------------------------------------------------
@@ -254,6 +277,6 @@ class SampleClock:
         T = self.period
         first = ceil(t / T - 1e-6)
         end = ceil((t + h) / T - 1e-6)
-        if end == first + 1:                # the common case: one sample per host step
+        if end == first + 1:  # the common case: one sample per host step
             return (first * T,)
         return [k * T for k in range(first, end)]

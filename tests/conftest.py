@@ -5,14 +5,18 @@ the reason, where that host cannot be loaded here (ecos needs Debian's libtbb12)
 them. `slow`: a test that flies whole flights or drives whole processes; `pytest -m "not slow and
 not hosts"` is the quick suite.
 """
+
 import importlib
 
 import pytest
 
 from fwmav.tools.experiments.run import build_all
 
-HOST_MODULES = {"ecos": "ecospy", "libcosim": "libcosimpy.CosimExecution",
-                "container": "fmu_manipulation_toolbox.assembly"}
+HOST_MODULES = {
+    "ecos": "ecospy",
+    "libcosim": "libcosimpy.CosimExecution",
+    "container": "fmu_manipulation_toolbox.assembly",
+}
 
 
 def host_missing(host):

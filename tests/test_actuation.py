@@ -1,4 +1,5 @@
 """The actuation map (EQ04-EQ06), its limits and the drive waveforms."""
+
 import math
 
 import numpy as np
@@ -53,13 +54,13 @@ def test_keep_torque_mode_gives_up_thrust_first():
     assert saturated
     assert all(lo - 1e-9 <= x <= hi + 1e-9 for x, lo, hi in zip(a, act.a_min, act.a_max))
     achieved = np.array(act.M_nom) @ a
-    assert np.allclose(achieved[1:], wrench[1:], rtol=1e-9)        # torques kept exactly
-    assert achieved[0] < wrench[0]                                 # thrust gave way
+    assert np.allclose(achieved[1:], wrench[1:], rtol=1e-9)  # torques kept exactly
+    assert achieved[0] < wrench[0]  # thrust gave way
 
 
 def test_keep_torque_mode_scales_torques_that_no_thrust_can_meet():
     act = make(bee_plus, saturation_mode=1)
-    wrench = [9.3e-4, 1e-4, 0.0, 0.0]                              # far beyond the roll authority
+    wrench = [9.3e-4, 1e-4, 0.0, 0.0]  # far beyond the roll authority
     a, saturated = act.channels(wrench)
     achieved = np.array(act.M_nom) @ a
     assert saturated and achieved[1] > 0 and abs(achieved[2]) < 1e-12 and abs(achieved[3]) < 1e-12
@@ -80,10 +81,10 @@ def test_robobee_waveform_is_eq_split_cycle_stroke_over_gain():
 
 def test_waveform_phase_is_continuous_in_absolute_time():
     act = make(bee_plus)
-    period = 0.01                                                  # 100 Hz
+    period = 0.01  # 100 Hz
     for t in (0.0003, 0.0042):
         assert act.voltages([100.0] * 4, t)[0] == pytest.approx(act.voltages([100.0] * 4, t + 7 * period)[0])
-    u, _ = act.voltages([100.0, 110.0, 120.0, 130.0], 0.0025)      # a quarter period: sin = 1
+    u, _ = act.voltages([100.0, 110.0, 120.0, 130.0], 0.0025)  # a quarter period: sin = 1
     assert u == pytest.approx([100.0, 110.0, 120.0, 130.0])
 
 

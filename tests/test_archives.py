@@ -4,6 +4,7 @@ archive as the user gave it and the member, and nothing is written outside the e
 Every archive here is real: the robobee-hover archive of the session build with one member edited,
 or a zip written in tmp_path. monkeypatch only lowers a limit, so that no test writes gigabytes.
 """
+
 import os
 import re
 import zipfile
@@ -87,10 +88,14 @@ def test_a_valid_archive_reads_as_it_did(build_dir, tmp_path):
     archive = relative(original(build_dir))
     system = open_system(archive, tmp_path / "work")
     before = read_system(extract_archive(archive, tmp_path / "plain"))
-    assert [(c.name, c.step_size, c.parameters) for c in system.components] == \
-        [(c.name, c.step_size, c.parameters) for c in before.components]
-    assert (system.connections, system.stop_time, system.parameter_set) == \
-        (before.connections, before.stop_time, before.parameter_set)
+    assert [(c.name, c.step_size, c.parameters) for c in system.components] == [
+        (c.name, c.step_size, c.parameters) for c in before.components
+    ]
+    assert (system.connections, system.stop_time, system.parameter_set) == (
+        before.connections,
+        before.stop_time,
+        before.parameter_set,
+    )
     plant = system.components[0]
     assert plant.fmu == (tmp_path / "work" / structure.ARCHIVE_FOLDER / "resources" / "Plant.fmu").resolve()
     assert plant.fmu_label == f"{archive}: member resources/Plant.fmu"
@@ -107,8 +112,9 @@ def test_extract_fmu_unpacks_what_fmpy_extract_does(build_dir, tmp_path):
 
 
 # -- the .ssd -----------------------------------------------------------------------------
-@pytest.mark.parametrize("name", ["../../escaped-by-name", "{tmp}/escaped-absolute", "sub/plant", "plant.x",
-                                  "", "1plant", "plant\n"])
+@pytest.mark.parametrize(
+    "name", ["../../escaped-by-name", "{tmp}/escaped-absolute", "sub/plant", "plant.x", "", "1plant", "plant\n"]
+)
 def test_a_component_name_that_is_not_an_identifier_is_refused_and_nothing_escapes(build_dir, tmp_path, name):
     name = name.replace("{tmp}", str(tmp_path))
     archive = edited(build_dir, tmp_path, SSD, '<ssd:Component name="plant"', f'<ssd:Component name="{name}"')
@@ -136,20 +142,26 @@ def test_a_duplicate_component_name_is_refused_by_name(build_dir, tmp_path, caps
 
 @pytest.mark.parametrize("value", ["inf", "-inf", "nan", "1e999", "0", "-0.0005", "abc", ""])
 def test_a_step_size_hint_must_be_finite_and_positive(build_dir, tmp_path, value):
-    archive = edited(build_dir, tmp_path, SSD, '<osp:StepSizeHint value="0.0005" />',
-                     f'<osp:StepSizeHint value="{value}" />')
-    assert refused(archive, tmp_path / "work") == \
-        f"{archive}: member {SSD}: component plant: step size {value!r} is not a finite number > 0"
+    archive = edited(
+        build_dir, tmp_path, SSD, '<osp:StepSizeHint value="0.0005" />', f'<osp:StepSizeHint value="{value}" />'
+    )
+    assert (
+        refused(archive, tmp_path / "work")
+        == f"{archive}: member {SSD}: component plant: step size {value!r} is not a finite number > 0"
+    )
 
 
-@pytest.mark.parametrize("attribute, value, expected", [
-    ("stopTime", "abc", "DefaultExperiment stopTime 'abc' is not a finite number > 0"),
-    ("stopTime", "inf", "DefaultExperiment stopTime 'inf' is not a finite number > 0"),
-    ("stopTime", "0", "DefaultExperiment stopTime '0' is not a finite number > 0"),
-    ("stopTime", "-20", "DefaultExperiment stopTime '-20' is not a finite number > 0"),
-    ("startTime", "1.0", "DefaultExperiment startTime '1.0': the master starts at 0"),
-    ("startTime", "abc", "DefaultExperiment startTime 'abc': the master starts at 0"),
-])
+@pytest.mark.parametrize(
+    "attribute, value, expected",
+    [
+        ("stopTime", "abc", "DefaultExperiment stopTime 'abc' is not a finite number > 0"),
+        ("stopTime", "inf", "DefaultExperiment stopTime 'inf' is not a finite number > 0"),
+        ("stopTime", "0", "DefaultExperiment stopTime '0' is not a finite number > 0"),
+        ("stopTime", "-20", "DefaultExperiment stopTime '-20' is not a finite number > 0"),
+        ("startTime", "1.0", "DefaultExperiment startTime '1.0': the master starts at 0"),
+        ("startTime", "abc", "DefaultExperiment startTime 'abc': the master starts at 0"),
+    ],
+)
 def test_the_default_experiment_is_checked(build_dir, tmp_path, attribute, value, expected):
     old = 'startTime="0.0"' if attribute == "startTime" else 'stopTime="20.0"'
     archive = edited(build_dir, tmp_path, SSD, old, f'{attribute}="{value}"')
@@ -161,20 +173,35 @@ def test_a_stop_time_that_is_not_a_number_is_refused_by_the_command_line(build_d
     assert "DefaultExperiment stopTime 'abc'" in fails(capsys, archive, tmp_path, build_dir)
 
 
-@pytest.mark.parametrize("old, new, expected", [
-    ('source="resources/Plant.fmu"', 'source="../Plant.fmu"', "component plant: FMU '../Plant.fmu' has a '..' component"),
-    ('source="resources/Plant.fmu"', 'source="resources/../../Plant.fmu"', "has a '..' component"),
-    ('source="resources/Plant.fmu"', 'source="/etc/passwd"', "component plant: FMU '/etc/passwd' is absolute"),
-    ('source="resources/Plant.fmu"', 'source="file:///etc/passwd"', "is absolute"),
-    ('source="resources/Plant.fmu"', 'source="resources\\Plant.fmu"', "has a backslash"),
-    ('source="resources/Plant.fmu"', 'source="resources/None.fmu"', "component plant: FMU 'resources/None.fmu' not found"),
-    ('source="resources/Plant.fmu"', 'source="resources"', "component plant: FMU 'resources' not found"),
-    ('source="resources/Plant.fmu"', '', "component plant: FMU has no source"),
-    (f'source="{PLANT_SSV}"', 'source="../plant.ssv"', "component plant: parameter binding '../plant.ssv' has a '..'"),
-    (f'source="{PLANT_SSV}"', 'source="/tmp/plant.ssv"', "parameter binding '/tmp/plant.ssv' is absolute"),
-    (f'source="{PLANT_SSV}"', 'source="parameters/none.ssv"', "parameter binding 'parameters/none.ssv' not found"),
-    (f'source="{PLANT_SSV}"', '', "a ParameterBinding without a source"),
-])
+@pytest.mark.parametrize(
+    "old, new, expected",
+    [
+        (
+            'source="resources/Plant.fmu"',
+            'source="../Plant.fmu"',
+            "component plant: FMU '../Plant.fmu' has a '..' component",
+        ),
+        ('source="resources/Plant.fmu"', 'source="resources/../../Plant.fmu"', "has a '..' component"),
+        ('source="resources/Plant.fmu"', 'source="/etc/passwd"', "component plant: FMU '/etc/passwd' is absolute"),
+        ('source="resources/Plant.fmu"', 'source="file:///etc/passwd"', "is absolute"),
+        ('source="resources/Plant.fmu"', 'source="resources\\Plant.fmu"', "has a backslash"),
+        (
+            'source="resources/Plant.fmu"',
+            'source="resources/None.fmu"',
+            "component plant: FMU 'resources/None.fmu' not found",
+        ),
+        ('source="resources/Plant.fmu"', 'source="resources"', "component plant: FMU 'resources' not found"),
+        ('source="resources/Plant.fmu"', "", "component plant: FMU has no source"),
+        (
+            f'source="{PLANT_SSV}"',
+            'source="../plant.ssv"',
+            "component plant: parameter binding '../plant.ssv' has a '..'",
+        ),
+        (f'source="{PLANT_SSV}"', 'source="/tmp/plant.ssv"', "parameter binding '/tmp/plant.ssv' is absolute"),
+        (f'source="{PLANT_SSV}"', 'source="parameters/none.ssv"', "parameter binding 'parameters/none.ssv' not found"),
+        (f'source="{PLANT_SSV}"', "", "a ParameterBinding without a source"),
+    ],
+)
 def test_a_source_is_a_relative_path_inside_the_archive_that_exists(build_dir, tmp_path, old, new, expected):
     archive = edited(build_dir, tmp_path, SSD, old, new)
     message = refused(archive, tmp_path / "work")
@@ -183,15 +210,20 @@ def test_a_source_is_a_relative_path_inside_the_archive_that_exists(build_dir, t
 
 def test_a_connection_names_its_connectors(build_dir, tmp_path):
     archive = edited(build_dir, tmp_path, SSD, 'endConnector="r1"', 'endConnector=""')
-    assert refused(archive, tmp_path / "work") == \
-        f"{archive}: member {SSD}: connection plant.r1 -> mocap.'': a connector name is missing"
+    assert (
+        refused(archive, tmp_path / "work")
+        == f"{archive}: member {SSD}: connection plant.r1 -> mocap.'': a connector name is missing"
+    )
 
 
 def test_a_system_without_components_is_refused(tmp_path):
     bare = tmp_path / "bare.ssp"
-    zip_of(bare, {SSD: b'<ssd:SystemStructureDescription xmlns:ssd="%s" version="1.0" name="x"/>'
-                  % ssp.NS["ssd"].encode()})
-    assert refused(relative(bare), tmp_path / "work2") == f"{relative(bare)}: member {SSD}: the system has no components"
+    zip_of(
+        bare, {SSD: b'<ssd:SystemStructureDescription xmlns:ssd="%s" version="1.0" name="x"/>' % ssp.NS["ssd"].encode()}
+    )
+    assert (
+        refused(relative(bare), tmp_path / "work2") == f"{relative(bare)}: member {SSD}: the system has no components"
+    )
 
 
 def test_an_ssd_in_a_folder_is_named_by_its_path(build_dir, tmp_path):
@@ -206,21 +238,47 @@ def test_an_ssd_in_a_folder_is_named_by_its_path(build_dir, tmp_path):
 
 
 # -- the .ssv -----------------------------------------------------------------------------
-@pytest.mark.parametrize("member, old, new, expected", [
-    (PLANT_SSV, '<ssv:Real value="7.5e-05" />', '<ssv:Real value="abc" />', "parameter m: 'abc' is not a valid Real"),
-    (PLANT_SSV, '<ssv:Real value="7.5e-05" />', '<ssv:Real value="inf" />', "parameter m: 'inf' is not a valid Real"),
-    (PLANT_SSV, '<ssv:Real value="7.5e-05" />', '<ssv:Real />', "parameter m: None is not a valid Real"),
-    (PLANT_SSV, '<ssv:Real value="7.5e-05" />', '', "parameter m: 0 value elements, expected exactly one"),
-    (PLANT_SSV, '<ssv:Real value="7.5e-05" />', '<ssv:Real value="7.5e-05" /><ssv:Real value="1.0" />',
-     "parameter m: 2 value elements, expected exactly one"),
-    (PLANT_SSV, '<ssv:Real value="7.5e-05" />', '<ssv:Enumeration value="7" />', "parameter m: ssv:Enumeration values are not supported"),
-    (PLANT_SSV, '<ssv:Parameter name="m">', '<ssv:Parameter>', "a parameter has no name"),
-    (PLANT_SSV, '<ssv:Parameter name="J1">', '<ssv:Parameter name="m">', "parameter m is given twice"),
-    (PLANT_SSV, "<ssv:Parameters>", "<ssv:Parameters><oops>", "not well-formed XML"),
-    (PLANT_SSV, "<ssv:ParameterSet ", "<ssv:ParameterSets ", "not well-formed XML"),
-    ("parameters/robobee-hover/actuation.ssv", '<ssv:Integer value="1" />', '<ssv:Integer value="1.5" />',
-     "parameter saturation_mode: '1.5' is not a valid Integer"),
-])
+@pytest.mark.parametrize(
+    "member, old, new, expected",
+    [
+        (
+            PLANT_SSV,
+            '<ssv:Real value="7.5e-05" />',
+            '<ssv:Real value="abc" />',
+            "parameter m: 'abc' is not a valid Real",
+        ),
+        (
+            PLANT_SSV,
+            '<ssv:Real value="7.5e-05" />',
+            '<ssv:Real value="inf" />',
+            "parameter m: 'inf' is not a valid Real",
+        ),
+        (PLANT_SSV, '<ssv:Real value="7.5e-05" />', "<ssv:Real />", "parameter m: None is not a valid Real"),
+        (PLANT_SSV, '<ssv:Real value="7.5e-05" />', "", "parameter m: 0 value elements, expected exactly one"),
+        (
+            PLANT_SSV,
+            '<ssv:Real value="7.5e-05" />',
+            '<ssv:Real value="7.5e-05" /><ssv:Real value="1.0" />',
+            "parameter m: 2 value elements, expected exactly one",
+        ),
+        (
+            PLANT_SSV,
+            '<ssv:Real value="7.5e-05" />',
+            '<ssv:Enumeration value="7" />',
+            "parameter m: ssv:Enumeration values are not supported",
+        ),
+        (PLANT_SSV, '<ssv:Parameter name="m">', "<ssv:Parameter>", "a parameter has no name"),
+        (PLANT_SSV, '<ssv:Parameter name="J1">', '<ssv:Parameter name="m">', "parameter m is given twice"),
+        (PLANT_SSV, "<ssv:Parameters>", "<ssv:Parameters><oops>", "not well-formed XML"),
+        (PLANT_SSV, "<ssv:ParameterSet ", "<ssv:ParameterSets ", "not well-formed XML"),
+        (
+            "parameters/robobee-hover/actuation.ssv",
+            '<ssv:Integer value="1" />',
+            '<ssv:Integer value="1.5" />',
+            "parameter saturation_mode: '1.5' is not a valid Integer",
+        ),
+    ],
+)
 def test_a_parameter_has_a_name_and_one_value_that_parses(build_dir, tmp_path, member, old, new, expected):
     archive = edited(build_dir, tmp_path, member, old, new)
     message = refused(archive, tmp_path / "work")
@@ -228,8 +286,14 @@ def test_a_parameter_has_a_name_and_one_value_that_parses(build_dir, tmp_path, m
 
 
 def test_a_bad_parameter_value_is_named_exactly(build_dir, tmp_path, capsys):
-    archive = edited(build_dir, tmp_path, PLANT_SSV, '<ssv:Real value="7.5e-05" />', '<ssv:Real value="abc" />',
-                     name="robobee-hover.ssp")
+    archive = edited(
+        build_dir,
+        tmp_path,
+        PLANT_SSV,
+        '<ssv:Real value="7.5e-05" />',
+        '<ssv:Real value="abc" />',
+        name="robobee-hover.ssp",
+    )
     message = f"{archive}: member {PLANT_SSV}: parameter m: 'abc' is not a valid Real"
     assert refused(archive, tmp_path / "work") == message
     assert fails(capsys, archive, tmp_path, build_dir) == f"fwmav: error: {message}"
@@ -264,7 +328,7 @@ def _bad_zip(path, case, tmp_path, first=None):
 def _nothing_escaped(tmp_path, folder, archive):
     assert not (tmp_path / "escaped.txt").exists() and not (tmp_path.parent / "escaped.txt").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted({archive.name, folder.name})
-    assert files_under(folder) == []                # every member is checked before any is written
+    assert files_under(folder) == []  # every member is checked before any is written
 
 
 @pytest.mark.parametrize("case", BAD_MEMBERS)
@@ -343,11 +407,11 @@ def test_a_member_whose_header_understates_its_size_is_cut_at_that_size(tmp_path
     with zipfile.ZipFile(archive) as z:
         info = z.getinfo("resources/Big.fmu")
     local = info.header_offset
-    assert data[local:local + 4] == b"PK\x03\x04"
-    data[local + 22:local + 26] = (1000).to_bytes(4, "little")
-    central = data.rindex(b"resources/Big.fmu") - 46                  # its central directory entry
-    assert data[central:central + 4] == b"PK\x01\x02"
-    data[central + 24:central + 28] = (1000).to_bytes(4, "little")
+    assert data[local : local + 4] == b"PK\x03\x04"
+    data[local + 22 : local + 26] = (1000).to_bytes(4, "little")
+    central = data.rindex(b"resources/Big.fmu") - 46  # its central directory entry
+    assert data[central : central + 4] == b"PK\x01\x02"
+    data[central + 24 : central + 28] = (1000).to_bytes(4, "little")
     archive.write_bytes(bytes(data))
     folder = tmp_path / "folder"
     with pytest.raises(SspError) as caught:
@@ -384,13 +448,14 @@ def test_an_xml_member_over_its_limit_is_refused(build_dir, tmp_path, monkeypatc
 # -- repack -------------------------------------------------------------------------------
 def test_repack_changes_the_bound_values_and_keeps_every_other_member(build_dir, tmp_path):
     source = original(build_dir)
-    target = repack(source, tmp_path / "repacked.ssp", {"plant.m": 8e-5, "actuation.saturation_mode": 0},
-                    {"mocap": 0.004})
+    target = repack(
+        source, tmp_path / "repacked.ssp", {"plant.m": 8e-5, "actuation.saturation_mode": 0}, {"mocap": 0.004}
+    )
     with zipfile.ZipFile(source) as a, zipfile.ZipFile(target) as b:
         assert a.namelist() == b.namelist()
         for name in a.namelist():
             if name not in (SSD, PLANT_SSV, "parameters/robobee-hover/actuation.ssv"):
-                assert a.read(name) == b.read(name), name        # the FMUs, the other .ssv: byte for byte
+                assert a.read(name) == b.read(name), name  # the FMUs, the other .ssv: byte for byte
     system = open_system(target, tmp_path / "work")
     by_name = {c.name: c for c in system.components}
     assert by_name["plant"].parameters["m"] == ("Real", 8e-5)
@@ -418,5 +483,5 @@ def test_repack_refuses_a_traversal_member(tmp_path):
 
 
 def test_repack_refuses_an_unknown_parameter_by_name(build_dir, tmp_path):
-    with pytest.raises(SspError, match="component plant has no parameter \"m']\" in its parameter set"):
+    with pytest.raises(SspError, match='component plant has no parameter "m\']" in its parameter set'):
         repack(original(build_dir), tmp_path / "repacked.ssp", {"plant.m']": 1})

@@ -4,6 +4,7 @@ Also: an Integer set through the wrong FMI call is refused by the FMU itself, se
 Integer go through `seed_high`, and a signal stops each of the other hosts at a tick as it
 stops our master.
 """
+
 import json
 import os
 import signal
@@ -32,23 +33,26 @@ def refused(capsys, build_dir, tmp_path, *argv):
     return err
 
 
-@pytest.mark.parametrize("argv, named", [
-    (["--stop-time", "inf"], "--stop-time inf: must be a finite number of seconds > 0"),
-    (["--stop-time", "nan"], "--stop-time nan: must be a finite number of seconds > 0"),
-    (["--stop-time", "-1"], "--stop-time -1.0: must be a finite number of seconds > 0"),
-    (["--stop-time", "0.0001"], "stop time 0.0001 s is shorter than one base step (0.0005 s)"),
-    (["--stop-time", "0.0012"], "stop time 0.0012 s is not a whole number of base steps (0.0005 s)"),
-    (["--base-step", "0"], "--base-step 0.0: must be a finite number of seconds > 0"),
-    (["--base-step", "inf"], "--base-step inf: must be a finite number of seconds > 0"),
-    (["--base-step", "1e-9"], "base step 1e-09 s: must be at least 1e-06 s"),
-    (["--record-every", "0"], "--record-every 0: must be a whole number >= 1"),
-    (["--set", "mocap.seed=1e400"], "--set 'mocap.seed=1e400': '1e400' is not a finite number"),
-    (["--set", "mocap.seed=2147483648"], "parameter seed = 2147483648.0 is outside an FMI Integer's range"),
-    (["--set", "mocap.seed=4294967296"], "parameter seed = 4294967296.0 is outside an FMI Integer's range"),
-    (["--set", "mocap.seed=1.5"], "parameter seed = 1.5 must be an integer"),
-    (["--set", "plant.a1=1"], "component plant has no parameter 'a1' in its parameter set"),
-    (["--set", "plant.r1=1"], "component plant has no parameter 'r1' in its parameter set"),
-])
+@pytest.mark.parametrize(
+    "argv, named",
+    [
+        (["--stop-time", "inf"], "--stop-time inf: must be a finite number of seconds > 0"),
+        (["--stop-time", "nan"], "--stop-time nan: must be a finite number of seconds > 0"),
+        (["--stop-time", "-1"], "--stop-time -1.0: must be a finite number of seconds > 0"),
+        (["--stop-time", "0.0001"], "stop time 0.0001 s is shorter than one base step (0.0005 s)"),
+        (["--stop-time", "0.0012"], "stop time 0.0012 s is not a whole number of base steps (0.0005 s)"),
+        (["--base-step", "0"], "--base-step 0.0: must be a finite number of seconds > 0"),
+        (["--base-step", "inf"], "--base-step inf: must be a finite number of seconds > 0"),
+        (["--base-step", "1e-9"], "base step 1e-09 s: must be at least 1e-06 s"),
+        (["--record-every", "0"], "--record-every 0: must be a whole number >= 1"),
+        (["--set", "mocap.seed=1e400"], "--set 'mocap.seed=1e400': '1e400' is not a finite number"),
+        (["--set", "mocap.seed=2147483648"], "parameter seed = 2147483648.0 is outside an FMI Integer's range"),
+        (["--set", "mocap.seed=4294967296"], "parameter seed = 4294967296.0 is outside an FMI Integer's range"),
+        (["--set", "mocap.seed=1.5"], "parameter seed = 1.5 must be an integer"),
+        (["--set", "plant.a1=1"], "component plant has no parameter 'a1' in its parameter set"),
+        (["--set", "plant.r1=1"], "component plant has no parameter 'r1' in its parameter set"),
+    ],
+)
 def test_a_bad_number_is_refused_by_name(capsys, build_dir, tmp_path, argv, named):
     assert named in refused(capsys, build_dir, tmp_path, *argv)
 
@@ -66,8 +70,9 @@ def edited(build_dir, tmp_path, old, new):
     return target
 
 
-def test_a_step_size_hint_that_shares_no_sane_base_step_is_refused_at_once_with_both_numbers(build_dir, tmp_path,
-                                                                                             capsys):
+def test_a_step_size_hint_that_shares_no_sane_base_step_is_refused_at_once_with_both_numbers(
+    build_dir, tmp_path, capsys
+):
     """0.002000001 s against 0.0005 s: a 1-ns base step, 2e12 schedule entries, was built before."""
     archive = edited(build_dir, tmp_path, 'osp:StepSizeHint value="0.002"', 'osp:StepSizeHint value="0.002000001"')
     started = time.perf_counter()
@@ -82,6 +87,7 @@ def test_an_inline_override_of_an_input_through_the_master_is_refused(build_dir,
     """The master itself refuses to set anything but a parameter (an FMU's input is the wiring's)."""
     from fwmav.tools.cosim.master import Master, MasterError
     from fwmav.tools.ssp.structure import open_system
+
     system = open_system(build_dir / "ssp" / "robobee-hover.ssp", tmp_path)
     with pytest.raises(MasterError, match="plant.a1 is an input, not a parameter"):
         Master(system, tmp_path, overrides={"plant.a1": 1.0}).run(0.01)
@@ -92,15 +98,21 @@ def test_an_integer_set_through_fmi2SetReal_is_refused_by_the_fmu(build_dir, tmp
     description = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in description.modelVariables}
     log = FmuLog()
-    slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(fmu), unzipdir=str(tmp_path / "mocap")),
-                      modelIdentifier="Mocap", instanceName="mocap")
+    slave = FMU2Slave(
+        guid=description.guid,
+        unzipDirectory=extract(str(fmu), unzipdir=str(tmp_path / "mocap")),
+        modelIdentifier="Mocap",
+        instanceName="mocap",
+    )
     slave.instantiate(callbacks=log.callbacks, loggingOn=True)
     try:
         slave.setupExperiment(startTime=0.0)
         slave.setReal([vr["seed"]], [5.0])
         slave.enterInitializationMode()
         slave.exitInitializationMode()
-        assert "fmi2SetReal on value reference" in log.errors("mocap")[0] and "seed (an Integer)" in log.errors("mocap")[0]
+        assert (
+            "fmi2SetReal on value reference" in log.errors("mocap")[0] and "seed (an Integer)" in log.errors("mocap")[0]
+        )
         with pytest.raises(FMICallException, match="discard"):
             slave.doStep(0.0, 0.002)
     finally:
@@ -110,11 +122,18 @@ def test_an_integer_set_through_fmi2SetReal_is_refused_by_the_fmu(build_dir, tmp
 
 def test_seed_high_reaches_seeds_past_an_fmi_integer_deterministically(build_dir, tmp_path):
     """seed + 2^31 seed_high: seed_high = 0 is the old generator; another seed_high another flight."""
+
     def fly(name, **seeds):
-        summary, out = run("robobee-hover", out=tmp_path / name, build_dir=build_dir, stop_time=0.1,
-                           overrides={f"mocap.{k}": v for k, v in seeds.items()})
+        summary, out = run(
+            "robobee-hover",
+            out=tmp_path / name,
+            build_dir=build_dir,
+            stop_time=0.1,
+            overrides={f"mocap.{k}": v for k, v in seeds.items()},
+        )
         assert summary["status"] == "completed"
         return np.loadtxt(out / "result.csv", delimiter=",", skiprows=1)
+
     default, zero_high = fly("a"), fly("b", seed=1, seed_high=0)
     high, high_again = fly("c", seed=1, seed_high=3), fly("d", seed=1, seed_high=3)
     assert np.array_equal(default, zero_high) and np.array_equal(high, high_again)

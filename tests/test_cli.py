@@ -1,4 +1,5 @@
 """The command line on bad input: one line naming what is wrong, a non-zero exit, no traceback."""
+
 import csv
 import json
 import shutil
@@ -58,35 +59,57 @@ def test_corrupt_fmu_inside_the_archive(capsys, build_dir, tmp_path):
 def test_connection_to_a_variable_that_does_not_exist(capsys, build_dir, tmp_path):
     def edit(name, data):
         return data.replace(b'endConnector="r1"', b'endConnector="r9"', 1) if name.endswith(".ssd") else data
+
     err = fails(capsys, "run", str(rebuilt(build_dir, tmp_path, edit)), "--out", str(tmp_path / "out"))
     assert "mocap has no variable 'r9'" in err
 
 
 def test_parameter_out_of_range_is_named_before_time_0_and_nothing_is_written(capsys, build_dir, tmp_path):
-    err = fails(capsys, "run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path / "out"),
-                "--set", "controller.Kd3=-1")
+    err = fails(
+        capsys,
+        "run",
+        "robobee-hover",
+        "--build",
+        str(build_dir),
+        "--out",
+        str(tmp_path / "out"),
+        "--set",
+        "controller.Kd3=-1",
+    )
     assert "robobee-hover.ssp: controller: parameter Kd3 = -1.0 must be >= 0.0" in err
     assert list(tmp_path.iterdir()) == []
 
 
 def test_a_component_that_refuses_its_parameters_is_named(capsys, build_dir, tmp_path):
     """Each value in range, but the controller's cross-check fails: the pre-check builds its model."""
-    err = fails(capsys, "run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path / "out"),
-                "--set", "controller.t_land=2")
+    err = fails(
+        capsys,
+        "run",
+        "robobee-hover",
+        "--build",
+        str(build_dir),
+        "--out",
+        str(tmp_path / "out"),
+        "--set",
+        "controller.t_land=2",
+    )
     assert "robobee-hover.ssp: controller: " in err and "t_land" in err
     assert list(tmp_path.iterdir()) == []
 
 
 def test_unknown_parameter_and_component(capsys, build_dir, tmp_path):
     assert "component plant has no parameter 'mass'" in fails(
-        capsys, "run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path), "--set", "plant.mass=1")
+        capsys, "run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path), "--set", "plant.mass=1"
+    )
     assert "no component 'wing'" in fails(
-        capsys, "run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path), "--set", "wing.m=1")
+        capsys, "run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path), "--set", "wing.m=1"
+    )
 
 
 def test_step_size_that_is_not_a_multiple_of_the_base_step(capsys, build_dir, tmp_path):
-    err = fails(capsys, "run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path),
-                "--base-step", "0.0003")
+    err = fails(
+        capsys, "run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path), "--base-step", "0.0003"
+    )
     assert "step size 0.0005 s is not a multiple of the base step 0.0003 s" in err
 
 
@@ -102,7 +125,8 @@ def test_build_writes_the_fmus_and_archives(tmp_path, capsys):
     assert names == ["Actuation.fmu", "Controller.fmu", "Mocap.fmu", "Plant.fmu"]
     flights = ["beeplus-altitude", "beeplus-hover", "robobee-hover"]
     assert sorted(p.name for p in (tmp_path / "ssp").iterdir()) == sorted(
-        f"{name}{level}.ssp" for name in flights for level in ("", "-flapping"))
+        f"{name}{level}.ssp" for name in flights for level in ("", "-flapping")
+    )
     shutil.rmtree(tmp_path)
 
 
@@ -127,9 +151,13 @@ def test_thrust_margin_flies_each_margin_and_mode(tmp_path, build_dir, capsys):
     assert main(["thrust-margin", "--margins", "1.02", "1.3", "--out", str(tmp_path), "--build", str(build_dir)]) == 0
     rows = list(csv.DictReader(open(tmp_path / "table.csv")))
     assert [(r["saturation"], float(r["margin"])) for r in rows] == [
-        ("clip", 1.02), ("clip", 1.3), ("keep torque", 1.02), ("keep torque", 1.3)]
+        ("clip", 1.02),
+        ("clip", 1.3),
+        ("keep torque", 1.02),
+        ("keep torque", 1.3),
+    ]
     by = {(r["saturation"], float(r["margin"])): r for r in rows}
-    for mode in ("clip", "keep torque"):       # too little thrust: saturated, and the climb lags the reference
+    for mode in ("clip", "keep torque"):  # too little thrust: saturated, and the climb lags the reference
         assert float(by[(mode, 1.02)]["saturated_fraction"]) > 0.5 > float(by[(mode, 1.3)]["saturated_fraction"])
         assert float(by[(mode, 1.02)]["max_altitude_error_m"]) > 10 * float(by[(mode, 1.3)]["max_altitude_error_m"])
         assert by[(mode, 1.3)]["status"] == "completed" and by[(mode, 1.3)]["fell_at_s"] == ""
@@ -141,27 +169,49 @@ def test_thrust_margin_flies_each_margin_and_mode(tmp_path, build_dir, capsys):
     assert (tmp_path / "figure.png").stat().st_size > 0
 
 
-
-
 @pytest.mark.parametrize("level", [[], ["--flapping"]])
 def test_thrust_margin_refuses_a_margin_that_is_not_positive(tmp_path, capsys, level):
     err = fails(capsys, "thrust-margin", "--margins", "1.3", "-1", "--out", str(tmp_path), *level)
     assert "--margins -1" in err and "positive" in err
 
+
 def test_thrust_margin_with_the_flapping_wings_fails_below_a_few_percent(tmp_path, build_dir, capsys):
-    assert main(["thrust-margin", "--flapping", "--margins", "1.02", "1.3", "--out", str(tmp_path),
-                 "--build", str(build_dir)]) == 0
+    assert (
+        main(
+            [
+                "thrust-margin",
+                "--flapping",
+                "--margins",
+                "1.02",
+                "1.3",
+                "--out",
+                str(tmp_path),
+                "--build",
+                str(build_dir),
+            ]
+        )
+        == 0
+    )
     by = {(r["saturation"], float(r["margin"])): r for r in csv.DictReader(open(tmp_path / "table.csv"))}
     assert json.loads((tmp_path / "summary.json").read_text())["scenario"] == "beeplus-hover-flapping"
     for mode in ("clip", "keep torque"):
-        assert by[(mode, 1.02)]["status"] in ("fell", "grounded") and float(by[(mode, 1.02)]["saturated_fraction"]) > 0.5
+        assert (
+            by[(mode, 1.02)]["status"] in ("fell", "grounded") and float(by[(mode, 1.02)]["saturated_fraction"]) > 0.5
+        )
         assert by[(mode, 1.3)]["status"] == "completed" and float(by[(mode, 1.3)]["saturated_fraction"]) == 0.0
+
 
 def test_a_flight_that_falls_onto_the_table_is_not_reported_as_completed(tmp_path, build_dir, capsys):
     limits = [f"actuation.a_max{i}=122.4" for i in range(1, 5)] + ["actuation.saturation_mode=0"]
-    code = main(["run", "beeplus-hover", "--out", str(tmp_path), "--build", str(build_dir)]   # 1.02 weights, clipped
-                + [arg for limit in limits for arg in ("--set", limit)])
+    code = main(
+        ["run", "beeplus-hover", "--out", str(tmp_path), "--build", str(build_dir)]  # 1.02 weights, clipped
+        + [arg for limit in limits for arg in ("--set", limit)]
+    )
     assert code == EXIT_CODES["fell"] != 0
     assert "fell onto the table at t = 1.6" in capsys.readouterr().err
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["status"] == "fell" and summary["end_time"] == 10.0 and summary["fell_at_s"] == pytest.approx(1.619, abs=0.01)
+    assert (
+        summary["status"] == "fell"
+        and summary["end_time"] == 10.0
+        and summary["fell_at_s"] == pytest.approx(1.619, abs=0.01)
+    )

@@ -1,4 +1,5 @@
 """`fwmav compare` (tools.compare.main) on result folders written here, as tools/run.py writes them."""
+
 import io
 
 import numpy as np
@@ -18,8 +19,14 @@ def flight(n=201, step=0.0005):
 def folder(tmp_path, name, data=None, columns=COLUMNS):
     out = tmp_path / name
     out.mkdir()
-    np.savetxt(out / "result.csv", flight() if data is None else data, delimiter=",",
-               header=",".join(columns), comments="", fmt="%.17g")
+    np.savetxt(
+        out / "result.csv",
+        flight() if data is None else data,
+        delimiter=",",
+        header=",".join(columns),
+        comments="",
+        fmt="%.17g",
+    )
     return out
 
 
@@ -41,8 +48,9 @@ def test_identical_folders_pass_with_the_report_of_the_cli(tmp_path):
     code, out, err = run(a, a)
     assert code == 0 and err == ""
     lines = out.splitlines()
-    assert lines[0] == (f"3 variables over 201 common instants; largest differences "
-                        f"(absolute, relative to the range in {a}):")
+    assert lines[0] == (
+        f"3 variables over 201 common instants; largest differences (absolute, relative to the range in {a}):"
+    )
     assert len(lines) == 4 and all(line.split()[1:] == ["0", "0"] for line in lines[1:])
     assert run(a, a, show=1)[1].count("\n") == 2
     report, rows = compare(a, a)
@@ -55,7 +63,7 @@ def test_a_difference_above_the_tolerance_fails_and_below_passes(tmp_path):
     data = flight()
     a = folder(tmp_path, "a", data)
     changed = data.copy()
-    changed[100, 1] += 0.001                         # 1 % of plant.r3's range of 0.1
+    changed[100, 1] += 0.001  # 1 % of plant.r3's range of 0.1
     b = folder(tmp_path, "b", changed)
     code, out, err = run(a, b)
     assert code == 1
@@ -71,15 +79,15 @@ def test_nan_in_one_folder_fails(tmp_path):
     data = flight()
     a = folder(tmp_path, "a", data)
     diverged = data.copy()
-    diverged[150:, 1:] = np.nan                      # a flight that went NaN at t = 0.075 s
+    diverged[150:, 1:] = np.nan  # a flight that went NaN at t = 0.075 s
     b = folder(tmp_path, "b", diverged)
     code, out, err = run(a, b)
     assert code == 1
     assert out.splitlines()[1].split()[1:] == ["inf", "inf"]
     assert f"is NaN in {b / 'result.csv'} and not in {a / 'result.csv'} at 51 instants" in err
     assert "t=0.075 s" in err and "2 more variables above it" in err
-    assert run(a, b, tolerance=1e6)[0] == 1          # no tolerance lets NaN through
-    code, _, err = run(b, a)                          # and the other way round
+    assert run(a, b, tolerance=1e6)[0] == 1  # no tolerance lets NaN through
+    code, _, err = run(b, a)  # and the other way round
     assert code == 1 and f"is NaN in {b / 'result.csv'} and not in {a / 'result.csv'}" in err
     assert dict((n, r) for n, _, r in compare(a, b)[0])["plant.r3"] == np.inf
 
@@ -144,15 +152,17 @@ def test_unequal_lengths_fail_unless_common_times(tmp_path):
     code, out, err = run(a, short)
     assert code == 1
     assert "3 variables over 150 common instants" in out
-    assert (f"fwmav: the instants differ: {a / 'result.csv'} has 201 (0 to 0.1 s), "
-            f"{short / 'result.csv'} has 150 (0 to 0.0745 s), 150 in common; "
-            "--common-times compares only those") in err
+    assert (
+        f"fwmav: the instants differ: {a / 'result.csv'} has 201 (0 to 0.1 s), "
+        f"{short / 'result.csv'} has 150 (0 to 0.0745 s), 150 in common; "
+        "--common-times compares only those"
+    ) in err
     assert run(short, a)[0] == 1
     code, out, err = run(a, short, common_times=True)
     assert code == 0 and err == "" and "over 150 common instants" in out
-    late = folder(tmp_path, "late", data[1:])              # libcosim's first row is after one step
+    late = folder(tmp_path, "late", data[1:])  # libcosim's first row is after one step
     assert run(a, late)[0] == 1 and run(a, late, common_times=True)[0] == 0
-    assert compare(a, late)[1] == 200                     # the library keeps its common-times default
+    assert compare(a, late)[1] == 200  # the library keeps its common-times default
     with pytest.raises(CompareError, match="the instants differ"):
         compare(a, late, common_times=False)
 
@@ -161,7 +171,7 @@ def test_same_length_at_other_instants_fails_and_no_common_instant_is_an_error(t
     data = flight()
     a = folder(tmp_path, "a", data)
     other = data.copy()
-    other[:, 0] *= 2                                      # every other instant of a, over twice the time
+    other[:, 0] *= 2  # every other instant of a, over twice the time
     code, _, err = run(a, folder(tmp_path, "b", other))
     assert code == 1 and "the instants differ" in err and "101 in common" in err
     later = data.copy()
@@ -187,16 +197,19 @@ def test_a_negative_show_is_refused(tmp_path):
 GOOD = "time,plant.r3,plant.v3\n0,1,2\n0.0005,1.5,2.5\n0.001,2,3\n"
 
 
-@pytest.mark.parametrize("line, message", [
-    ("0.0005,1.5", "line 3: 2 values, the header has 3 columns"),
-    ("0.0005,1.5,2.5,9", "line 3: 4 values, the header has 3 columns"),
-    ("0.0005,,2.5", "line 3: no value in column 'plant.r3'"),
-    ("0.0005,1.5,abc", "line 3: 'abc' in column 'plant.v3' is not a number"),
-    ("0.0005,1_5,2.5", "line 3: '1_5' in column 'plant.r3' is not a number"),
-    ("", "line 3: empty line"),
-    ("nan,1.5,2.5", "line 3: time is nan"),
-    ("0,1.5,2.5", "line 3: time 0.0 does not increase (the row before has 0.0)"),
-])
+@pytest.mark.parametrize(
+    "line, message",
+    [
+        ("0.0005,1.5", "line 3: 2 values, the header has 3 columns"),
+        ("0.0005,1.5,2.5,9", "line 3: 4 values, the header has 3 columns"),
+        ("0.0005,,2.5", "line 3: no value in column 'plant.r3'"),
+        ("0.0005,1.5,abc", "line 3: 'abc' in column 'plant.v3' is not a number"),
+        ("0.0005,1_5,2.5", "line 3: '1_5' in column 'plant.r3' is not a number"),
+        ("", "line 3: empty line"),
+        ("nan,1.5,2.5", "line 3: time is nan"),
+        ("0,1.5,2.5", "line 3: time 0.0 does not increase (the row before has 0.0)"),
+    ],
+)
 def test_a_malformed_row_is_refused_naming_the_file_and_the_line(tmp_path, line, message):
     lines = GOOD.splitlines()
     lines[2] = line
@@ -217,16 +230,18 @@ def test_a_well_formed_file_with_crlf_and_without_a_last_newline_is_read(tmp_pat
     assert run(a, raw(tmp_path, "b", GOOD))[0] == 0
 
 
-@pytest.mark.parametrize("text, message", [
-    ("time,plant.r3,plant.v3\n", "a header and no rows"),
-    ("", "empty file"),
-    ("\n\n", "empty file"),
-    ("t,plant.r3\n0,1\n", "line 1: the first column is 't', expected 'time'"),
-    ("plant.r3,time\n1,0\n", "line 1: the first column is 'plant.r3', expected 'time'"),
-    ("time,plant.r3,plant.v3,plant.r3\n0,1,2,3\n",
-     "line 1: column 'plant.r3' appears twice (columns 2 and 4)"),
-    ("time,plant.r3,,plant.v3\n0,1,2,3\n", "line 1: column 3 has no name"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("time,plant.r3,plant.v3\n", "a header and no rows"),
+        ("", "empty file"),
+        ("\n\n", "empty file"),
+        ("t,plant.r3\n0,1\n", "line 1: the first column is 't', expected 'time'"),
+        ("plant.r3,time\n1,0\n", "line 1: the first column is 'plant.r3', expected 'time'"),
+        ("time,plant.r3,plant.v3,plant.r3\n0,1,2,3\n", "line 1: column 'plant.r3' appears twice (columns 2 and 4)"),
+        ("time,plant.r3,,plant.v3\n0,1,2,3\n", "line 1: column 3 has no name"),
+    ],
+)
 def test_a_file_without_a_valid_header_and_rows_is_refused_naming_it(tmp_path, text, message):
     bad = raw(tmp_path, "bad", text)
     with pytest.raises(CompareError) as error:

@@ -1,4 +1,5 @@
 """The controller (EQ08-EQ14), its reference and the safety supervisor."""
+
 import math
 
 import numpy as np
@@ -9,7 +10,7 @@ from fwmav.components.controller import CUTOFF_BOX, CUTOFF_TILT, Controller, des
 from fwmav.components.plant import G
 from fwmav.components.robots import bee_plus, robobee
 
-HOVER_T = 10.0                   # s, inside the default flight's hover phase
+HOVER_T = 10.0  # s, inside the default flight's hover phase
 HOVER = (0.0, 0.0, 0.10)
 ZERO = (0.0, 0.0, 0.0)
 
@@ -48,7 +49,7 @@ def test_rate_damping():
 
 
 def test_yaw_open_loop_asks_for_no_yaw_correction():
-    c = make()                                                      # psi_d = measured yaw
+    c = make()  # psi_d = measured yaw
     _, *tau = c.update(HOVER_T, HOVER, ZERO, quat.from_axis_angle((0, 0, 1), 1.0), ZERO)
     assert tau == pytest.approx([0, 0, 0], abs=1e-18)
 
@@ -58,7 +59,7 @@ def test_desired_attitude_aligns_b3_with_the_force_and_keeps_the_yaw():
     R = np.array(quat.to_matrix(desired_attitude(fa, psi)))
     assert np.allclose(R[:, 2], np.array(fa) / np.linalg.norm(fa), atol=1e-12)
     b1 = R[:, 0]
-    assert math.atan2(b1[1], b1[0]) == pytest.approx(psi, abs=0.05)   # heading of b1 near psi
+    assert math.atan2(b1[1], b1[0]) == pytest.approx(psi, abs=0.05)  # heading of b1 near psi
     assert np.dot(b1, [-math.sin(psi), math.cos(psi), 0]) == pytest.approx(0.0, abs=1e-12)  # EQ13
     assert np.allclose(R @ R.T, np.eye(3), atol=1e-12)
 
@@ -79,10 +80,10 @@ def test_altitude_only_mode_ignores_lateral_error():
 
 def test_integral_does_not_wind_up_on_the_table_and_is_clamped_in_the_air():
     c = make()
-    for k in range(4000):                                           # 2 s on the table, below the reference
+    for k in range(4000):  # 2 s on the table, below the reference
         c.update(2.0 + k * c.T, ZERO, ZERO, quat.IDENTITY, ZERO)
     assert c.integral == [0.0, 0.0, 0.0]
-    for _ in range(40000):                                          # 20 s stuck 5 cm low in the air
+    for _ in range(40000):  # 20 s stuck 5 cm low in the air
         c.update(HOVER_T, (0, 0, 0.05), ZERO, quat.IDENTITY, ZERO)
     assert abs(c.Ki[2] * c.integral[2]) == pytest.approx(c.integral_limit, rel=1e-12)
 

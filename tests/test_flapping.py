@@ -3,6 +3,7 @@
 Checked against analytic results (the exact stroke discretisation, the hover trim on the
 periodic orbit), the level-0 map near hover, and the paper's section IV and VI observations.
 """
+
 import copy
 import math
 
@@ -19,7 +20,7 @@ from fwmav.tools.experiments.calibrate import AXES, LEVELS, mean_body_wrench, me
 from fwmav.tools.experiments.run import run
 from fwmav.tools.experiments.scenarios import FLAPPING_STEP, SCENARIOS
 
-BASE = 0.0005        # s, the rig's base step: the driver's, the controller's and the plant's
+BASE = 0.0005  # s, the rig's base step: the driver's, the controller's and the plant's
 
 ROBOTS = {"robobee": robobee, "beeplus": bee_plus}
 
@@ -42,7 +43,7 @@ def test_a_held_voltage_gives_the_analytic_step_response_of_the_stroke():
     p = flapping(robobee)["plant"]
     wings = Plant(p).wings
     wr, zeta, gain, u = 2 * math.pi * p["stroke_frequency"], p["stroke_damping"], p["wing1_gain"], 100.0
-    wd = wr * math.sqrt(1 - zeta ** 2)
+    wd = wr * math.sqrt(1 - zeta**2)
     for k in range(1, 41):
         wings.advance([u, u, 0.0, 0.0], BASE, 2)
         t = k * BASE
@@ -56,13 +57,15 @@ def test_lift_pulses_twice_per_wingbeat_and_averages_to_the_weight_at_the_nomina
     actuation, wings = Actuation(p["actuation"]), Plant(p["plant"]).wings
     a = list(np.array(actuation.M_inv) @ [p["plant"]["m"] * G, 0, 0, 0])
     lift = []
-    for k in range(60):                     # 3 wingbeats; the last one is kept
+    for k in range(60):  # 3 wingbeats; the last one is kept
         lift += [w[2] for w in wings.advance(actuation.voltages(a, k * BASE)[0], BASE, 2)[1:]]
-    beat = np.array(lift[-80:])              # 20 ticks of 4 instants each
+    beat = np.array(lift[-80:])  # 20 ticks of 4 instants each
     peaks = np.flatnonzero((beat > np.roll(beat, 1)) & (beat > np.roll(beat, -1)) & (beat > beat.mean()))
     assert len(peaks) == 2
     # the driver's 2-kHz hold lowers the stroke amplitude by sinc(pi/20): 0.8 % of the lift
-    assert mean_wrench(p, a)[0] / (p["plant"]["m"] * G) == pytest.approx(math.sin(math.pi / 20) ** 2 / (math.pi / 20) ** 2, abs=2e-3)
+    assert mean_wrench(p, a)[0] / (p["plant"]["m"] * G) == pytest.approx(
+        math.sin(math.pi / 20) ** 2 / (math.pi / 20) ** 2, abs=2e-3
+    )
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
@@ -70,7 +73,7 @@ def test_wingbeat_averaged_thrust_agrees_with_the_level_0_map_near_hover(robot):
     p = flapping(ROBOTS[robot])
     actuation = Actuation(p["actuation"])
     M = np.array(actuation.M_nom)
-    for thrust in (0.95, 1.0, 1.05):        # weights
+    for thrust in (0.95, 1.0, 1.05):  # weights
         a = np.array(actuation.M_inv) @ [thrust * p["plant"]["m"] * G, 0, 0, 0]
         assert mean_wrench(p, a)[0] == pytest.approx((M @ a)[0], rel=0.10)
 
@@ -111,7 +114,7 @@ def test_a_bee_plus_pitch_command_leans_its_net_lift_as_the_tilted_stroke_planes
 def test_a_mean_stroke_offset_gives_robobee_the_pitch_torque_of_the_map():
     p = flapping(robobee)
     hover = hover_command(p)
-    for offset in (-0.05, 0.05):            # rad of theta_pitch
+    for offset in (-0.05, 0.05):  # rad of theta_pitch
         tau2 = mean_wrench(p, [hover[0], 0.0, offset, 0.0])[2]
         assert np.sign(tau2) == np.sign(p["plant"]["M_true33"] * offset)
         assert tau2 == pytest.approx(p["plant"]["M_true33"] * offset, rel=0.10)
@@ -130,11 +133,11 @@ def test_bee_plus_hover_trim_on_its_periodic_orbit_holds_position_open_loop():
     plant.on_table, plant.r = False, (0.0, 0.0, 0.1)
     m, J = p["plant"]["m"], np.array(plant.J)
     beat = round(1 / (p["actuation"]["frequency"] * BASE))
-    for k in range(10 * beat):              # settle the strokes with the body held
+    for k in range(10 * beat):  # settle the strokes with the body held
         plant.wings.advance(actuation.voltages(a, k * BASE)[0], BASE, 2)
     probe, wrench = copy.deepcopy(plant.wings), []
     for k in range(beat):
-        wrench += probe.advance(actuation.voltages(a, (10 * beat + k) * BASE)[0], BASE, 2)[k > 0:]
+        wrench += probe.advance(actuation.voltages(a, (10 * beat + k) * BASE)[0], BASE, 2)[k > 0 :]
     wrench = np.array(wrench)
     accelerations = np.hstack([wrench[:, :3] / m - [0, 0, G], wrench[:, 3:] / J])
     velocities = cumulative_trapezoid(accelerations, dx=BASE / 4, axis=0, initial=0)
@@ -149,13 +152,15 @@ def test_bee_plus_hover_trim_on_its_periodic_orbit_holds_position_open_loop():
 @pytest.fixture(scope="module")
 def hovering():
     """Each robot's flapping hover scenario flown in process to 4 s: {robot: states}."""
-    return {robot: InProcessRig(SCENARIOS[f"{name}-flapping"].parameters()).fly(4.0)
-            for robot, name in (("robobee", "robobee-hover"), ("beeplus", "beeplus-hover"))}
+    return {
+        robot: InProcessRig(SCENARIOS[f"{name}-flapping"].parameters()).fly(4.0)
+        for robot, name in (("robobee", "robobee-hover"), ("beeplus", "beeplus-hover"))
+    }
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_the_closed_loop_flapping_hover_holds_position(robot, hovering):
-    r = hovering[robot][round(3.5 / BASE):, 0:3]
+    r = hovering[robot][round(3.5 / BASE) :, 0:3]
     assert np.abs(r - (0.0, 0.0, 0.10)).max() < 0.01
 
 
@@ -168,8 +173,8 @@ def pitch_amplitude(states, frequency=100.0, window=(2.5, 4.0)):
 
 def test_robobee_pitches_at_the_wingbeat_and_symmetric_bee_plus_does_not(hovering):
     robobee_amplitude, bee_amplitude = pitch_amplitude(hovering["robobee"]), pitch_amplitude(hovering["beeplus"])
-    assert 0.1 < robobee_amplitude < 5.0                          # degrees, at 100 Hz
-    assert pitch_amplitude(hovering["robobee"], 37.0) < 0.1 * robobee_amplitude   # a line, not broadband
+    assert 0.1 < robobee_amplitude < 5.0  # degrees, at 100 Hz
+    assert pitch_amplitude(hovering["robobee"], 37.0) < 0.1 * robobee_amplitude  # a line, not broadband
     assert bee_amplitude < robobee_amplitude / 5
 
 
@@ -182,7 +187,7 @@ def test_halving_the_internal_step_changes_an_airborne_flight_by_less_than_the_t
     fine = copy.deepcopy(rig)
     fine.models["plant"].dt_internal = FLAPPING_STEP / 2
     coarse, finer = rig.fly(2.0), fine.fly(2.0)
-    assert coarse[:, 2].min() > 0.01                              # airborne throughout
+    assert coarse[:, 2].min() > 0.01  # airborne throughout
     assert np.abs(coarse[:, 0:3] - finer[:, 0:3]).max() < 1e-6
     assert np.abs(coarse[:, 6:10] - finer[:, 6:10]).max() < 1e-5
 
@@ -192,9 +197,9 @@ def test_the_flapping_scenarios_stay_within_the_paper_bounds(scenario, build_dir
     summary, out = run(scenario, out=tmp_path, build_dir=build_dir)
     assert (out / "wingbeats.png").stat().st_size > 0
     assert summary["wingbeat_pitch_amplitude_deg"] is not None
-    if scenario == "beeplus-altitude-flapping":                  # Fig. 6: attitude held, drifts out of the box
+    if scenario == "beeplus-altitude-flapping":  # Fig. 6: attitude held, drifts out of the box
         assert summary["status"] == "safety_cutoff" and summary["end_time"] > 3.0
         assert summary["max_roll_deg"] < 10 and summary["max_pitch_deg"] < 10
-    else:                                                        # Fig. 4 (and better than Fig. 7)
+    else:  # Fig. 4 (and better than Fig. 7)
         assert summary["status"] == "completed"
         assert summary["max_horizontal_error_m"] < 0.07 and summary["max_altitude_error_m"] < 0.06

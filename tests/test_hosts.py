@@ -7,6 +7,7 @@ publishes a multirate component's outputs only when its step ends (docs/hosts.md
 must equal that scheme written out over the components, and, given a mocap step that equals the
 base step, ours. The tolerance is the issue's: 1e-9 of each plant state's range.
 """
+
 import csv
 import os
 import subprocess
@@ -34,8 +35,12 @@ from fwmav.tools.ssp.structure import open_system
 
 PLANT_STATES = [f"plant.{n}" for n in ("r1", "r2", "r3", "v1", "v2", "v3", "q0", "q1", "q2", "q3", "w1", "w2", "w3")]
 TOLERANCE = 1e-9
-FLIGHT_S = {"robobee-hover": 2.5, "beeplus-altitude": 1.5, "beeplus-hover": 1.5,    # lift-off included
-            "robobee-hover-flapping": 2.5}
+FLIGHT_S = {
+    "robobee-hover": 2.5,
+    "beeplus-altitude": 1.5,
+    "beeplus-hover": 1.5,  # lift-off included
+    "robobee-hover-flapping": 2.5,
+}
 
 
 def largest_state_difference(folder_a, folder_b):
@@ -53,8 +58,10 @@ def states(folder):
 @pytest.fixture(scope="module")
 def ours(build_dir, tmp_path_factory):
     """Our master's flight of each scenario, {scenario: result folder}."""
-    return {name: run(name, out=tmp_path_factory.mktemp(name), build_dir=build_dir, stop_time=stop)[1]
-            for name, stop in FLIGHT_S.items()}
+    return {
+        name: run(name, out=tmp_path_factory.mktemp(name), build_dir=build_dir, stop_time=stop)[1]
+        for name, stop in FLIGHT_S.items()
+    }
 
 
 @pytest.mark.hosts
@@ -66,7 +73,7 @@ def test_each_scenario_flies_in_ecos_and_in_the_container_as_in_our_master(scena
     assert summary["status"] == "completed" and summary["host"] == host
     assert (out / "figure.png").stat().st_size > 0
     _, data = states(out)
-    assert data[:, 0][-1] == FLIGHT_S[scenario] and states(out)[0][:, 2].max() > 0.005     # it flew
+    assert data[:, 0][-1] == FLIGHT_S[scenario] and states(out)[0][:, 2].max() > 0.005  # it flew
     assert largest_state_difference(ours[scenario], out) <= TOLERANCE
 
 
@@ -79,7 +86,7 @@ def test_libcosim_flies_each_scenario_as_end_of_step_publication_predicts(scenar
     assert summary["status"] == "completed" and summary["host"] == "libcosim"
     through_libcosim, data = states(out)
     predicted = fly_in_process(SCENARIOS[scenario].parameters(), stop, publish_at_step_end=True)[1:]
-    assert data[0, 0] == 0.0005 and len(through_libcosim) == len(predicted)   # libcosim rows begin after its first step
+    assert data[0, 0] == 0.0005 and len(through_libcosim) == len(predicted)  # libcosim rows begin after its first step
     assert through_libcosim[:, 2].max() > 0.005
     span = np.ptp(predicted, axis=0)
     relative = np.abs(through_libcosim - predicted).max(axis=0) / np.where(span > 0, span, 1.0)
@@ -104,11 +111,14 @@ def test_libcosim_differs_from_our_master_by_the_mocap_publication_delay_only(ou
     assert 1e-5 < report["plant.r3"] < 2e-4
     assert 1e-7 < max(report["plant.r1"], report["plant.r2"]) < 3e-6
     # With the mocap's step size equal to the base step the delay is gone, and all three hosts agree.
-    archive = repack(build_dir / "ssp" / "robobee-hover.ssp", tmp_path / "mocap-every-tick.ssp",
-                     step_sizes={"mocap": 0.0005})
-    folders = {host: run(str(archive), out=tmp_path / host, build_dir=build_dir, stop_time=stop, host=host)[1]
-               for host in ("fmpy", "libcosim", "ecos")}
-    assert largest_state_difference(ours["robobee-hover"], folders["fmpy"]) == 0.0     # the mocap keeps 500 Hz itself
+    archive = repack(
+        build_dir / "ssp" / "robobee-hover.ssp", tmp_path / "mocap-every-tick.ssp", step_sizes={"mocap": 0.0005}
+    )
+    folders = {
+        host: run(str(archive), out=tmp_path / host, build_dir=build_dir, stop_time=stop, host=host)[1]
+        for host in ("fmpy", "libcosim", "ecos")
+    }
+    assert largest_state_difference(ours["robobee-hover"], folders["fmpy"]) == 0.0  # the mocap keeps 500 Hz itself
     assert largest_state_difference(folders["fmpy"], folders["libcosim"]) <= TOLERANCE
     assert largest_state_difference(folders["fmpy"], folders["ecos"]) <= TOLERANCE
 
@@ -118,15 +128,26 @@ def test_libcosim_differs_from_our_master_by_the_mocap_publication_delay_only(ou
 def test_a_changed_parameter_reaches_each_host(host, ours, build_dir, tmp_path):
     """A lower hover point changes the climb; the same override gives the same flight in every host."""
     stop = FLIGHT_S["robobee-hover"]
-    _, changed = run("robobee-hover", out=tmp_path / "changed", build_dir=build_dir, stop_time=stop,
-                     overrides={"controller.hover3": 0.08, "mocap.seed": 7.0}, host=host)   # as --set gives it
-    _, reference = run("robobee-hover", out=tmp_path / "reference", build_dir=build_dir, stop_time=stop,
-                       overrides={"controller.hover3": 0.08, "mocap.seed": 7})
+    _, changed = run(
+        "robobee-hover",
+        out=tmp_path / "changed",
+        build_dir=build_dir,
+        stop_time=stop,
+        overrides={"controller.hover3": 0.08, "mocap.seed": 7.0},
+        host=host,
+    )  # as --set gives it
+    _, reference = run(
+        "robobee-hover",
+        out=tmp_path / "reference",
+        build_dir=build_dir,
+        stop_time=stop,
+        overrides={"controller.hover3": 0.08, "mocap.seed": 7},
+    )
     _, data = load_result(changed)
     columns = load_result(changed)[0]
     assert largest_state_difference(ours["robobee-hover"], changed) > 1e-3
     assert data[:, columns.index("controller.rd3")].max() < largest_rd3(ours["robobee-hover"]) - 1e-4
-    if host != "libcosim":          # libcosim flies its own scheme: checked against it above
+    if host != "libcosim":  # libcosim flies its own scheme: checked against it above
         assert largest_state_difference(reference, changed) <= TOLERANCE
 
 
@@ -138,20 +159,35 @@ def largest_rd3(folder):
 @pytest.mark.hosts
 def test_a_refused_parameter_stops_the_run_before_another_host_starts(build_dir, tmp_path, capsys):
     for host in ("ecos", "libcosim", "container"):
-        code = main(["run", "robobee-hover", "--build", str(build_dir), "--out", str(tmp_path / host),
-                     "--host", host, "--set", "plant.m=-1", "--stop-time", "0.5"])
+        code = main(
+            [
+                "run",
+                "robobee-hover",
+                "--build",
+                str(build_dir),
+                "--out",
+                str(tmp_path / host),
+                "--host",
+                host,
+                "--set",
+                "plant.m=-1",
+                "--stop-time",
+                "0.5",
+            ]
+        )
         err = capsys.readouterr().err.strip()
         assert code == 1 and len(err.splitlines()) == 1
         assert "robobee-hover.ssp: plant: parameter m = -1.0 must be > 0" in err
-        assert not (tmp_path / host).exists()          # refused before time 0: nothing written
+        assert not (tmp_path / host).exists()  # refused before time 0: nothing written
 
 
 @pytest.mark.hosts
 @pytest.mark.parametrize("host", ["ecos", "libcosim", "container"])
 def test_a_failure_mid_flight_stops_each_host_and_keeps_the_rows(host, build_dir, tmp_path):
     """ecos ignores a failed doStep: the failed FMU's NaN outputs stop the run all the same."""
-    summary, out = run("robobee-hover", out=tmp_path, build_dir=build_dir, stop_time=0.5, host=host,
-                       overrides={"mocap.sigma_r": 1e308})
+    summary, out = run(
+        "robobee-hover", out=tmp_path, build_dir=build_dir, stop_time=0.5, host=host, overrides={"mocap.sigma_r": 1e308}
+    )
     assert summary["status"] == "error" and summary["end_time"] < 0.05
     assert "mocap." in summary["reason"] and "not go on" in summary["reason"]
     _, data = load_result(out)
@@ -178,24 +214,40 @@ def test_the_ecos_command_line_flies_the_archive_with_the_fwmav_env_lines(ours, 
         environment[name] = value
     stop = 1.5
     archive = build_dir / "ssp" / "robobee-hover.ssp"
-    done = subprocess.run([*ecos_command(), "simulate", "--path", str(archive), "--stepSize", "0.0005",
-                           "--stopTime", str(stop), "--parameterSet", "robobee-hover"],
-                          cwd=tmp_path, env=environment, capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [
+            *ecos_command(),
+            "simulate",
+            "--path",
+            str(archive),
+            "--stepSize",
+            "0.0005",
+            "--stopTime",
+            str(stop),
+            "--parameterSet",
+            "robobee-hover",
+        ],
+        cwd=tmp_path,
+        env=environment,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 0, done.stderr[-2000:]
     written = sorted(tmp_path.glob("*.csv"))
     assert written, f"ecos wrote no CSV: {done.stdout[-2000:]}"
     with open(written[0]) as f:
         rows = list(csv.reader(f))
-    header = [h.strip().removesuffix("[REAL]").replace("::", ".") for h in rows[0]]   # iterations, time, c::v[REAL]
+    header = [h.strip().removesuffix("[REAL]").replace("::", ".") for h in rows[0]]  # iterations, time, c::v[REAL]
     values = np.array(rows[1:], dtype=float)
     time = values[:, header.index("time")]
     assert time[-1] == pytest.approx(stop, abs=0.0005)
     columns, data = load_result(ours["robobee-hover"])
     ticks = np.rint(time / 0.0005).astype(int)
-    assert data[ticks, columns.index("plant.r3")].max() > 0.005                     # it flew
+    assert data[ticks, columns.index("plant.r3")].max() > 0.005  # it flew
     for name in PLANT_STATES:
         difference = np.abs(values[:, header.index(name)] - data[ticks, columns.index(name)]).max()
-        assert difference <= 5e-7 + 1e-12, name                                    # ecos writes 6 decimals
+        assert difference <= 5e-7 + 1e-12, name  # ecos writes 6 decimals
 
 
 @pytest.mark.hosts("container")
@@ -212,7 +264,7 @@ def test_fmpy_ssp_cannot_start_the_rig_because_its_connections_start_at_zero(sce
     """fmpy.ssp.simulate_ssp passes 0.0 along every connection in its first step, so the mocap
     is handed the quaternion (0, 0, 0, 0), which is not an attitude, and refuses it."""
     archive = build_dir / "ssp" / f"{scenario}.ssp"
-    parameters = ParameterSet()                # it ignores the .ssd's bindings: names are component.variable
+    parameters = ParameterSet()  # it ignores the .ssd's bindings: names are component.variable
     with tempfile.TemporaryDirectory() as folder:
         for component in open_system(archive, folder).components:
             for name, (kind, value) in component.parameters.items():
@@ -236,8 +288,12 @@ def initialised(build_dir, model):
     fmu = build_dir / "fmus" / f"{model}.fmu"
     description = read_model_description(str(fmu))
     log = FmuLog()
-    slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(fmu)),
-                      modelIdentifier=description.coSimulation.modelIdentifier, instanceName=model.lower())
+    slave = FMU2Slave(
+        guid=description.guid,
+        unzipDirectory=extract(str(fmu)),
+        modelIdentifier=description.coSimulation.modelIdentifier,
+        instanceName=model.lower(),
+    )
     slave.instantiate(callbacks=log.callbacks, loggingOn=True)
     try:
         slave.setupExperiment(startTime=0.0)
@@ -259,7 +315,7 @@ def test_compare_passes_identical_folders_and_fails_a_difference_above_the_toler
     columns = lines[0].split(",")
     row = lines[100].split(",")
     at = columns.index("plant.r3")
-    row[at] = repr(float(row[at]) + 1e-3)                 # 1 mm in one row: 1 % of the range
+    row[at] = repr(float(row[at]) + 1e-3)  # 1 mm in one row: 1 % of the range
     lines[100] = ",".join(row)
     (changed / "result.csv").write_text("\n".join(lines) + "\n")
     assert main(["compare", str(folder), str(changed), "--tolerance", "0.02"]) == 0

@@ -1,4 +1,5 @@
 """Motion capture and the EQ15 filter."""
+
 import math
 
 import numpy as np
@@ -35,10 +36,10 @@ def test_filter_frequency_response_matches_the_continuous_filter(hz):
     n = int(round(4.0 / T))
     t = np.arange(n) * T
     y = np.array([f.update([math.sin(w * tk)])[0] for tk in t])
-    keep = t > 1.0                                                   # past the transient
+    keep = t > 1.0  # past the transient
     basis = np.column_stack((np.sin(w * t[keep]), np.cos(w * t[keep])))
     (s, c), *_ = np.linalg.lstsq(basis, y[keep], rcond=None)
-    measured = complex(s, c)                                         # y = Im(H e^{jwt})
+    measured = complex(s, c)  # y = Im(H e^{jwt})
     expected = LAM * 1j * w / (1j * w + LAM)
     # Up to 120 Hz (Nyquist 250 Hz): gain within 0.1 %, phase within 2 degrees.
     assert abs(measured) == pytest.approx(abs(expected), rel=1e-3)
@@ -86,7 +87,7 @@ def test_quaternion_sign_is_kept_continuous():
 
 def test_angular_velocity_estimate_converges_to_a_steady_rate():
     m = make(sigma_r=0.0, sigma_a=0.0, latency=0)
-    rate = (0.0, 2.0, -1.0)                                          # rad/s, body frame
+    rate = (0.0, 2.0, -1.0)  # rad/s, body frame
     for k in range(500):
         m.frame((0, 0, 0), quat.from_rotation_vector(tuple(x * k * T for x in rate)))
     assert m.w == pytest.approx(rate, rel=1e-3)

@@ -4,6 +4,7 @@ Each test drives a real `fwmav run` process (or the run API) and looks at the fi
 a Ctrl-C and a SIGTERM mid-flight, a kill -9, two runs into one folder, a refused re-run, a
 folder that is not ours, and the memory of a long flight.
 """
+
 import json
 import signal
 import subprocess
@@ -16,13 +17,17 @@ import pytest
 from fwmav.tools.cli import main
 from fwmav.tools.cosim.recording import BLOCK_ROWS
 
-BASE = 0.0005       # s, the rig's base step
+BASE = 0.0005  # s, the rig's base step
 
 
 def fwmav(build_dir, *argv, cwd):
     """A real `fwmav` process; its output goes to files in cwd."""
-    return subprocess.Popen([sys.executable, "-m", "fwmav.tools.cli", *argv, "--build", str(build_dir)], cwd=cwd,
-                            stdout=open(cwd / "stdout.txt", "w"), stderr=open(cwd / "stderr.txt", "w"))
+    return subprocess.Popen(
+        [sys.executable, "-m", "fwmav.tools.cli", *argv, "--build", str(build_dir)],
+        cwd=cwd,
+        stdout=open(cwd / "stdout.txt", "w"),
+        stderr=open(cwd / "stderr.txt", "w"),
+    )
 
 
 def wait_for_rows(csv, rows, process, timeout=60):
@@ -58,7 +63,7 @@ def test_a_signal_mid_flight_stops_at_a_tick_and_keeps_every_file(build_dir, tmp
     assert np.array_equal(data[:, 0], np.arange(len(data)) * BASE)
     assert data[-1, 0] == summary["end_time"]
     assert (out / "figure.png").stat().st_size > 0 and (out / "wingbeats.png").stat().st_size > 0
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "stderr.txt", "stdout.txt"]   # no .partial, .work
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "stderr.txt", "stdout.txt"]  # no .partial, .work
     assert f"stopped by {signal.Signals(sent).name} at t = " in (tmp_path / "stderr.txt").read_text()
     assert "Traceback" not in (tmp_path / "stderr.txt").read_text()
 
@@ -73,7 +78,7 @@ def test_a_killed_run_leaves_a_valid_csv_and_a_summary_that_says_so_and_the_next
     summary = json.loads((partial / "summary.json").read_text())
     assert summary["status"] == "running" and "not finished" in summary["reason"]
     _, data = rows_of(partial / "result.csv")
-    assert len(data) >= 3 * BLOCK_ROWS and len(data) % BLOCK_ROWS == 0      # whole flushed blocks only
+    assert len(data) >= 3 * BLOCK_ROWS and len(data) % BLOCK_ROWS == 0  # whole flushed blocks only
     assert np.array_equal(data[:, 0], np.arange(len(data)) * BASE)
     assert not out.exists()
     # the next run into the same folder moves the unfinished one aside instead of deleting it
@@ -99,8 +104,13 @@ def test_a_refused_run_leaves_the_previous_results_untouched(build_dir, tmp_path
     out = tmp_path / "out"
     assert main(["run", "robobee-hover", "--stop-time", "0.05", "--out", str(out), "--build", str(build_dir)]) == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    for bad in (["--set", "plant.m=-1"], ["--set", "mocap.seed=4294967296"], ["--stop-time", "nan"],
-                ["--base-step", "0"], ["--stop-time", "0.0001"]):
+    for bad in (
+        ["--set", "plant.m=-1"],
+        ["--set", "mocap.seed=4294967296"],
+        ["--stop-time", "nan"],
+        ["--base-step", "0"],
+        ["--stop-time", "0.0001"],
+    ):
         assert main(["run", "robobee-hover", "--out", str(out), "--build", str(build_dir), *bad]) == 1, bad
         assert {p.name: p.read_bytes() for p in out.iterdir()} == before
         assert [p.name for p in tmp_path.iterdir()] == ["out"]
@@ -116,17 +126,21 @@ def test_a_folder_that_is_not_a_result_folder_is_refused_before_time_0(build_dir
     assert [p.name for p in mine.iterdir()] == ["notes.txt"]
     a_file = tmp_path / "a-file"
     a_file.write_text("")
-    assert main(["run", "robobee-hover", "--stop-time", "0.01", "--out", str(a_file / "sub"),
-                 "--build", str(build_dir)]) == 1
+    assert (
+        main(["run", "robobee-hover", "--stop-time", "0.01", "--out", str(a_file / "sub"), "--build", str(build_dir)])
+        == 1
+    )
     assert f"{a_file / 'sub'}: cannot write there" in capsys.readouterr().err
 
 
 def peak_memory_mb(build_dir, cwd, stop_time):
     """Peak resident memory (MB) of a whole `fwmav run` process flying robobee-hover for stop_time s."""
-    script = ("import resource, sys; from fwmav.tools.cli import main; "
-              f"code = main(['run', 'robobee-hover', '--stop-time', '{stop_time}', '--out', 'out{stop_time}', "
-              f"'--build', {str(build_dir)!r}]); "
-              "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024); sys.exit(code)")
+    script = (
+        "import resource, sys; from fwmav.tools.cli import main; "
+        f"code = main(['run', 'robobee-hover', '--stop-time', '{stop_time}', '--out', 'out{stop_time}', "
+        f"'--build', {str(build_dir)!r}]); "
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024); sys.exit(code)"
+    )
     done = subprocess.run([sys.executable, "-c", script], cwd=cwd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     return float(done.stdout.strip().splitlines()[-1])

@@ -1,4 +1,5 @@
 """The plant (EQ01-EQ03, drag, table) against analytic results and invariants."""
+
 import math
 
 import numpy as np
@@ -40,7 +41,7 @@ def run(plant, a, seconds, h=0.0005):
 def test_free_fall_is_a_parabola():
     plant = in_air(make(drag=False))
     run(plant, [0, 0, 0, 0], 0.3)
-    assert plant.r[2] == pytest.approx(1.0 - 0.5 * G * 0.3 ** 2, abs=1e-12)
+    assert plant.r[2] == pytest.approx(1.0 - 0.5 * G * 0.3**2, abs=1e-12)
     assert plant.v[2] == pytest.approx(-G * 0.3, abs=1e-12)
 
 
@@ -57,7 +58,7 @@ def test_torque_step_spins_up_linearly_before_drag_matters(drag, seconds, tolera
     # With drag, roll is damped by b_w z_w^2 (time constant J1 / (b_w z_w^2), about 90 ms):
     # after 2 ms the linear law is still within 2 %.
     plant = in_air(make(drag=drag))
-    tau = 1e-7                                      # N m about b1, through the roll channel
+    tau = 1e-7  # N m about b1, through the roll channel
     a = hover_command(plant)
     a[1] = tau / plant.M_true[1][1]
     run(plant, a, seconds)
@@ -65,8 +66,8 @@ def test_torque_step_spins_up_linearly_before_drag_matters(drag, seconds, tolera
 
 
 def test_torque_free_rotation_conserves_momentum_and_energy():
-    plant = in_air(make(drag=False), 100.0)        # falls, but stays clear of the table
-    plant.w = (3.0, -1.0, 2.0)                      # rad/s, about all three (unequal) axes
+    plant = in_air(make(drag=False), 100.0)  # falls, but stays clear of the table
+    plant.w = (3.0, -1.0, 2.0)  # rad/s, about all three (unequal) axes
     J = np.array(plant.J)
 
     def momentum():
@@ -90,7 +91,7 @@ def test_thrust_above_weight_lifts_off():
     plant = make()
     run(plant, [1.05 * x for x in hover_command(plant)], 0.5)
     assert not plant.on_table
-    assert plant.r[2] == pytest.approx(0.5 * 0.05 * G * 0.5 ** 2, rel=0.02)   # drag is negligible
+    assert plant.r[2] == pytest.approx(0.5 * 0.05 * G * 0.5**2, rel=0.02)  # drag is negligible
 
 
 def test_touchdown_ends_in_rest_without_penetration():
@@ -105,7 +106,7 @@ def test_drag_opposes_lateral_motion_and_pitches_the_body():
     plant.v = (0.1, 0.0, 0.0)
     a = hover_command(plant)
     run(plant, a, 0.002)
-    assert plant.v[0] < 0.1                                     # decelerated
+    assert plant.v[0] < 0.1  # decelerated
     b_w, z = 2.0e-4, 9e-3
     # drag at the centre of pressure above the centre of mass: tau2 = z_w F_d1 < 0
     assert plant.w[1] < 0

@@ -1,4 +1,5 @@
 """Quaternion helpers against closed-form rotations."""
+
 import math
 
 import numpy as np
@@ -25,11 +26,12 @@ def test_product_composes_rotations():
 
 
 def test_matrix_round_trip_for_every_attitude_including_half_turns():
-    samples = random_unit_quaternions(200) + [quat.from_axis_angle(axis, math.pi) for axis in
-                                              ((1, 0, 0), (0, 1, 0), (0, 0, 1), (0, 0.6, 0.8))]
+    samples = random_unit_quaternions(200) + [
+        quat.from_axis_angle(axis, math.pi) for axis in ((1, 0, 0), (0, 1, 0), (0, 0, 1), (0, 0.6, 0.8))
+    ]
     for q in samples:
         back = quat.from_matrix(quat.to_matrix(q))
-        assert abs(abs(np.dot(back, q)) - 1.0) < 1e-12      # q and -q are one attitude
+        assert abs(abs(np.dot(back, q)) - 1.0) < 1e-12  # q and -q are one attitude
         assert back[0] >= 0.0
 
 
@@ -47,9 +49,16 @@ def test_rotation_vector_is_the_exponential_map():
 def test_the_result_attitude_is_to_euler_zyx_for_every_row():
     from fwmav.tools.analysis.wingbeat import attitude_deg
     from fwmav.tools.cosim.master import Result
+
     q = np.array(random_unit_quaternions(200, seed=3))
-    result = Result("completed", 1.0, "", ["time", "plant.q0", "plant.q1", "plant.q2", "plant.q3"],
-                    np.column_stack([np.arange(200), q]), 0.0)
+    result = Result(
+        "completed",
+        1.0,
+        "",
+        ["time", "plant.q0", "plant.q1", "plant.q2", "plant.q3"],
+        np.column_stack([np.arange(200), q]),
+        0.0,
+    )
     roll, pitch = attitude_deg(result)
     expected = np.degrees([quat.to_euler_zyx(row) for row in q])
     assert np.allclose(roll, expected[:, 2], atol=1e-12) and np.allclose(pitch, expected[:, 1], atol=1e-12)

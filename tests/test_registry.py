@@ -6,6 +6,7 @@ parameter out of its range is refused by the FMU by name, and its model keeps th
 A component registered here, with no edit anywhere else, is built, written into the SSP, flown
 by the master and by the in-process rig, to the same values.
 """
+
 import subprocess
 import sys
 import textwrap
@@ -44,7 +45,7 @@ def test_the_model_description_is_the_declared_interface(build_dir, component):
     description = read_model_description(str(build_dir / "fmus" / f"{component.fmu}.fmu"))
     variables = {v.name: v for v in description.modelVariables}
     declared = [p.name for p in component.parameters] + [p.name for p in component.inputs + component.outputs]
-    assert list(variables) == declared                            # all of it, nothing else, in this order
+    assert list(variables) == declared  # all of it, nothing else, in this order
     assert description.coSimulation.modelIdentifier == component.fmu
     assert description.description == component.description
     for p in component.parameters:
@@ -84,8 +85,9 @@ def test_each_parameter_out_of_its_range_is_refused_by_the_fmu_by_name(build_dir
     assert bounded, "a component with no bounded parameter is suspicious"
     for p, bad in bounded:
         log = FmuLog()
-        slave = FMU2Slave(guid=description.guid, unzipDirectory=unzipped, modelIdentifier=component.fmu,
-                          instanceName=component.name)
+        slave = FMU2Slave(
+            guid=description.guid, unzipDirectory=unzipped, modelIdentifier=component.fmu, instanceName=component.name
+        )
         slave.instantiate(callbacks=log.callbacks, loggingOn=True)
         try:
             slave.setupExperiment(startTime=0.0)
@@ -104,12 +106,12 @@ def test_the_model_keeps_the_registry_interface(component):
     model = component.build(defaults(component.name))
     assert len(model.outputs()) == len(component.outputs)
     assert callable(getattr(model, "sample" if component.sampled else "advance"))
-    assert any(p.name == "period" for p in component.parameters)         # its rate, the StepSizeHint
+    assert any(p.name == "period" for p in component.parameters)  # its rate, the StepSizeHint
 
 
 def test_connections_join_declared_outputs_to_declared_inputs_once():
     inputs = [(b, y) for _, _, b, y in CONNECTIONS]
-    assert len(inputs) == len(set(inputs))                                # no input driven twice
+    assert len(inputs) == len(set(inputs))  # no input driven twice
     for a, x, b, y in CONNECTIONS:
         assert x in [p.name for p in REGISTRY[a].outputs] and y in [p.name for p in REGISTRY[b].inputs]
 
@@ -143,7 +145,7 @@ def register_probe(folder):
                     connections=[("plant", "r3", "probe", "z")])
 '''
 
-WRAPPER = '''
+WRAPPER = """
 from fwmav_slave import Fmi2Slave
 
 import probe_model  # noqa: F401  (the model; registered by the test, or here in a host of its own)
@@ -151,7 +153,7 @@ import probe_model  # noqa: F401  (the model; registered by the test, or here in
 
 class Probe(Fmi2Slave):
     component = "probe"
-'''
+"""
 
 
 @pytest.fixture
@@ -161,6 +163,7 @@ def probe(tmp_path, monkeypatch):
     (tmp_path / "Probe.py").write_text(textwrap.dedent(WRAPPER))
     monkeypatch.syspath_prepend(str(tmp_path))
     import probe_model
+
     component = probe_model.register_probe(tmp_path)
     yield component
     unregister("probe")
@@ -173,13 +176,14 @@ def test_a_registered_part_is_built_written_and_flown_with_no_other_edit(probe, 
     parameters = {"robobee-hover": SCENARIOS["robobee-hover"].parameters()}
     write_ssp_folder(tmp_path / "ssp", tmp_path / "build" / "fmus", parameters, "robobee-hover", 3.0)
     archive = tmp_path / "rig.ssp"
-    pack_archive(archive, tmp_path / "ssp", tmp_path / "build" / "fmus", "robobee-hover",
-                 parameters["robobee-hover"], 3.0)
+    pack_archive(
+        archive, tmp_path / "ssp", tmp_path / "build" / "fmus", "robobee-hover", parameters["robobee-hover"], 3.0
+    )
     system = open_system(archive, tmp_path / "work")
     assert [c.name for c in system.components] == ["plant", "actuation", "mocap", "controller", "probe"]
     assert ("plant", "r3", "probe", "z") in system.connections
     result = Master(system, tmp_path / "work").run(3.0)
     through_fmus = result.data[:, result.columns.index("probe.z_max")]
     in_process = fly_in_process(parameters["robobee-hover"], 3.0, columns=("probe.z_max",))[:, 0]
-    assert through_fmus.max() > 0.02                      # it saw the climb
+    assert through_fmus.max() > 0.02  # it saw the climb
     assert np.array_equal(through_fmus, in_process)

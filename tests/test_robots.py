@@ -4,6 +4,7 @@ Every registered robot's parameter set passes every component's checks, declares
 names its sources. A robot without flapping wings (defined only here) gets the neutral wing
 values from one place, flies at level 0, and has no `-flapping` variant and no calibration.
 """
+
 from math import pi
 from pathlib import Path
 
@@ -38,8 +39,12 @@ from fwmav.tools.experiments import calibrate
 from fwmav.tools.experiments.scenarios import SCENARIOS, Scenario, flapping, flapping_variants, parameter_sets
 
 ROOT = Path(__file__).resolve().parent.parent
-COMPONENTS = {"plant": (plant.PARAMETERS, Plant), "actuation": (actuation.PARAMETERS, Actuation),
-              "mocap": (mocap.PARAMETERS, MotionCapture), "controller": (controller.PARAMETERS, Controller)}
+COMPONENTS = {
+    "plant": (plant.PARAMETERS, Plant),
+    "actuation": (actuation.PARAMETERS, Actuation),
+    "mocap": (mocap.PARAMETERS, MotionCapture),
+    "controller": (controller.PARAMETERS, Controller),
+}
 WING_NAMES = {p.name for p in plant.PARAMETERS} & set(NO_WINGS)
 
 
@@ -53,6 +58,7 @@ def assert_complete_and_valid(parameters):
 
 
 # ---- the contract every registered robot keeps --------------------------------------------------
+
 
 @pytest.mark.parametrize("name", list(ROBOTS))
 def test_registered_robot_keeps_the_contract(name):
@@ -92,28 +98,43 @@ def test_flapping_variants_exist_exactly_for_robots_with_wings():
     level0 = [s for s in SCENARIOS.values() if not s.flapping]
     variants = {s.name for s in SCENARIOS.values() if s.flapping}
     assert variants == {f"{s.name}-flapping" for s in level0 if ROBOTS[s.robot].has_wings}
-    assert variants          # the paper's robots both have wings
+    assert variants  # the paper's robots both have wings
 
 
 # ---- a robot without wings ---------------------------------------------------------------------
+
 
 def _wingless():
     """A 100-mg four-channel body with no flapping wings: thrust per channel k_f, arms d."""
     m, v_hover, d = 100e-6, 100.0, 8e-3
     k_f = m * G / (4 * v_hover)
-    M = [[k_f, k_f, k_f, k_f],
-         [-k_f * d, -k_f * d, k_f * d, k_f * d],
-         [k_f * d, -k_f * d, k_f * d, -k_f * d],
-         [2e-8, -2e-8, -2e-8, 2e-8]]
-    return parameter_set(drive="unimorphs", m=m, J=(2e-9, 2e-9, 1e-9), b_w=2e-4, z_w=5e-3, c_yaw=5e-8,
-                         M=M, a_min=(0.0,) * 4, a_max=(1.5 * v_hover,) * 4, G_stroke=7e-3, U_max=300.0)
+    M = [
+        [k_f, k_f, k_f, k_f],
+        [-k_f * d, -k_f * d, k_f * d, k_f * d],
+        [k_f * d, -k_f * d, k_f * d, -k_f * d],
+        [2e-8, -2e-8, -2e-8, 2e-8],
+    ]
+    return parameter_set(
+        drive="unimorphs",
+        m=m,
+        J=(2e-9, 2e-9, 1e-9),
+        b_w=2e-4,
+        z_w=5e-3,
+        c_yaw=5e-8,
+        M=M,
+        a_min=(0.0,) * 4,
+        a_max=(1.5 * v_hover,) * 4,
+        G_stroke=7e-3,
+        U_max=300.0,
+    )
 
 
 @pytest.fixture
 def wingless():
     """A third robot, registered for one test only."""
-    robot = register(Robot("wingless", "100-mg test body without flapping wings", "unimorphs", _wingless,
-                           sources=("this test",)))
+    robot = register(
+        Robot("wingless", "100-mg test body without flapping wings", "unimorphs", _wingless, sources=("this test",))
+    )
     yield robot
     unregister(robot.name)
 
@@ -123,7 +144,7 @@ def test_a_robot_without_wings_gets_the_neutral_wing_values(wingless):
     assert_complete_and_valid(parameters)
     assert not wingless.has_wings and "wingless" not in winged_robots()
     assert {n: parameters["plant"][n] for n in WING_NAMES} == {n: NO_WINGS[n] for n in WING_NAMES}
-    assert WING_NAMES == {p.name for p in plant.wings.PARAMETERS}     # every wing parameter, from one place
+    assert WING_NAMES == {p.name for p in plant.wings.PARAMETERS}  # every wing parameter, from one place
     assert all(parameters["plant"][f"wing{i}_gain"] == 0.0 for i in range(1, 5))
     # neutral also at wing model 1: no wing, no force, no division by zero
     body = Plant(dict(parameters["plant"], wing_model=WING_FLAPPING))
@@ -132,12 +153,12 @@ def test_a_robot_without_wings_gets_the_neutral_wing_values(wingless):
 
 def test_a_robot_without_wings_hovers_in_process(wingless):
     parameters = wingless.parameters()
-    fly_in_process(parameters, 1.0)                                 # the default flight: on the table
-    parameters["controller"].update(t_takeoff=0.0, t_climb=0.5)     # take off at once: 0.5 s of hover
+    fly_in_process(parameters, 1.0)  # the default flight: on the table
+    parameters["controller"].update(t_takeoff=0.0, t_climb=0.5)  # take off at once: 0.5 s of hover
     states = fly_in_process(parameters, 1.0)
     assert np.all(np.isfinite(states))
-    assert abs(states[-1, 2] - FLIGHT["hover3"]) < 0.01             # 10 cm up, within 1 cm
-    assert np.max(np.abs(states[:, 0:2])) < 0.01                    # and over the start point
+    assert abs(states[-1, 2] - FLIGHT["hover3"]) < 0.01  # 10 cm up, within 1 cm
+    assert np.max(np.abs(states[:, 0:2])) < 0.01  # and over the start point
 
 
 def test_a_robot_without_wings_has_no_flapping_variant_and_no_calibration(wingless, tmp_path):
@@ -160,6 +181,7 @@ def test_a_robot_without_wings_has_no_flapping_variant_and_no_calibration(wingle
 
 # ---- the registry's refusals -------------------------------------------------------------------
 
+
 def test_drive_kinds_are_declared_and_rotors_are_reserved():
     assert set(DRIVES) == {"bimorphs", "unimorphs"} and set(FUTURE_DRIVES) == {"rotors"}
     with pytest.raises(ValueError, match="drive 'rotors' is not available yet"):
@@ -171,8 +193,19 @@ def test_drive_kinds_are_declared_and_rotors_are_reserved():
 
 
 def _arguments():
-    return dict(drive="unimorphs", m=1e-4, J=(1e-9,) * 3, b_w=0.0, z_w=0.0, c_yaw=0.0,
-                M=np.eye(4).tolist(), a_min=(0.0,) * 4, a_max=(1.0,) * 4, G_stroke=1.0, U_max=1.0)
+    return dict(
+        drive="unimorphs",
+        m=1e-4,
+        J=(1e-9,) * 3,
+        b_w=0.0,
+        z_w=0.0,
+        c_yaw=0.0,
+        M=np.eye(4).tolist(),
+        a_min=(0.0,) * 4,
+        a_max=(1.0,) * 4,
+        G_stroke=1.0,
+        U_max=1.0,
+    )
 
 
 def test_a_declared_drive_must_match_the_parameter_set():
@@ -192,6 +225,7 @@ def test_flapping_wings_need_a_wing():
     with pytest.raises(ValueError, match="0 wing hinges"):
         flapping_wings(1e-4, 0.9, 7e-3, 5e-3, 2e-4, hinges=[], sides=(), sweeps=())
     wings = flapping_wings(1e-4, 0.9, 7e-3, 5e-3, 2e-4, hinges=[(0.0, 0.0, 0.0)], sides=(1.0,), sweeps=(1.0,))
-    assert {k: wings[k] for k in wings if k.startswith(("wing2", "wing3", "wing4"))} == \
-        {k: NO_WINGS[k] for k in NO_WINGS if k.startswith(("wing2", "wing3", "wing4"))}
+    assert {k: wings[k] for k in wings if k.startswith(("wing2", "wing3", "wing4"))} == {
+        k: NO_WINGS[k] for k in NO_WINGS if k.startswith(("wing2", "wing3", "wing4"))
+    }
     assert wings["c_L"] == pytest.approx(1e-4 * G / ((0.9 * 2 * pi * 100.0) ** 2 / 2))

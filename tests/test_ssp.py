@@ -1,4 +1,5 @@
 """The SSP files: in step with the code, valid against the SSP 1.0 schemas, readable back."""
+
 import zipfile
 
 import pytest
@@ -48,7 +49,7 @@ def test_archive_binds_its_scenario_and_reads_back(build_dir, tmp_path, scenario
         for name, (_, value) in component.parameters.items():
             assert value == values[component.name][name]
     text = (tmp_path / "SystemStructure.ssd").read_text()
-    for prefix in ('<ssd:', '<ssc:', 'version="1.0"', '<osp:StepSizeHint'):
+    for prefix in ("<ssd:", "<ssc:", 'version="1.0"', "<osp:StepSizeHint"):
         assert prefix in text
 
 

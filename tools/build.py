@@ -1,6 +1,7 @@
 """`fwmav build`: one FMU per registered component, from its wrapper `fmus/<fmu>.py`, each bundling
 `components/` in its resources as the package `fwmav.components` (the name it has when fwmav is
 installed), the wrappers' base, and the component's own extra sources."""
+
 import shutil
 import tempfile
 from pathlib import Path
@@ -29,8 +30,12 @@ def build_fmus(out, components=None) -> dict[str, Path]:
         package = Path(staging) / "fwmav"
         shutil.copytree(COMPONENTS, package / "components", ignore=shutil.ignore_patterns("__pycache__"))
         for component in components or REGISTRY.values():
-            built[component.fmu] = Path(FmuBuilder.build_FMU(
-                wrapper(component), dest=target,
-                project_files=[package, FMU_SOURCES / "fwmav_slave.py", *component.sources],
-                needsExecutionTool=False))
+            built[component.fmu] = Path(
+                FmuBuilder.build_FMU(
+                    wrapper(component),
+                    dest=target,
+                    project_files=[package, FMU_SOURCES / "fwmav_slave.py", *component.sources],
+                    needsExecutionTool=False,
+                )
+            )
     return built

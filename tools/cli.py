@@ -1,4 +1,5 @@
 """fwmav: the FMI co-simulation rig for insect-scale flapping-wing robots."""
+
 import argparse
 import json
 import sys
@@ -32,9 +33,17 @@ def list_scenarios(args) -> int:
 
 
 def fly(args) -> int:
-    summary, out = run(args.target, out=args.out, stop_time=args.stop_time, overrides=parse_overrides(args.set),
-                       build_dir=args.build, base_step=args.base_step, record_every=args.record_every,
-                       progress=True, host=args.host)
+    summary, out = run(
+        args.target,
+        out=args.out,
+        stop_time=args.stop_time,
+        overrides=parse_overrides(args.set),
+        build_dir=args.build,
+        base_step=args.base_step,
+        record_every=args.record_every,
+        progress=True,
+        host=args.host,
+    )
     print(json.dumps(summary, indent=2))
     print(f"results in {out}/ ({', '.join(OUTPUTS)})")
     if summary["status"] != "completed":
@@ -63,8 +72,15 @@ def env(args) -> int:
     return 0
 
 
-HANDLERS = {"build": build, "list": list_scenarios, "run": fly, "compare": compare, "calibrate": calibrate,
-            "thrust-margin": thrust_margin, "env": env}
+HANDLERS = {
+    "build": build,
+    "list": list_scenarios,
+    "run": fly,
+    "compare": compare,
+    "calibrate": calibrate,
+    "thrust-margin": thrust_margin,
+    "env": env,
+}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -90,16 +106,27 @@ def main(argv: list[str] | None = None) -> int:
     go.add_argument("--build", default="build", help="where the FMUs and archives are built (default build/)")
     go.add_argument("--base-step", type=float, help="master base step in s (default: gcd of the step sizes)")
     go.add_argument("--record-every", type=int, default=1, help="record every N-th base tick (default 1)")
-    go.add_argument("--host", default="fmpy", choices=HOSTS,
-                    help="the co-simulation engine (default fmpy: our master; container: the rig as one "
-                         "fmu-manipulation-toolbox FMU in fmpy.simulate_fmu)")
+    go.add_argument(
+        "--host",
+        default="fmpy",
+        choices=HOSTS,
+        help="the co-simulation engine (default fmpy: our master; container: the rig as one "
+        "fmu-manipulation-toolbox FMU in fmpy.simulate_fmu)",
+    )
     cmp = command("compare", "largest difference per variable between two result folders")
     cmp.add_argument("folders", nargs=2, metavar="DIR")
-    cmp.add_argument("--tolerance", type=float, default=1e-9,
-                     help="largest difference allowed, relative to the variable's range in the first (default 1e-9)")
+    cmp.add_argument(
+        "--tolerance",
+        type=float,
+        default=1e-9,
+        help="largest difference allowed, relative to the variable's range in the first (default 1e-9)",
+    )
     cmp.add_argument("--show", type=int, default=10, help="how many variables to list (default 10)")
-    cmp.add_argument("--common-times", action="store_true",
-                     help="compare only the instants both folders have (default: different instants fail)")
+    cmp.add_argument(
+        "--common-times",
+        action="store_true",
+        help="compare only the instants both folders have (default: different instants fail)",
+    )
     cal = command("calibrate", "the force sensor: fit the actuation map to the flapping wings")
     cal.add_argument("robot", choices=winged_robots())
     cal.add_argument("--out", help="result folder (default results/calibrate-<robot>/)")

@@ -25,6 +25,7 @@ it needs a rotor layout in components/actuation.py first, so a robot declaring i
 `importlib.import_module("fwmav.components.robots.robobee")` or `from fwmav.components.robots.robobee
 import ...`, not by `import fwmav.components.robots.robobee as module` (which gives the function).
 """
+
 import importlib
 import pkgutil
 import re
@@ -44,16 +45,17 @@ from ..wings import WING_COUNT
 # ---- the drive kinds --------------------------------------------------------------------------
 
 DRIVES = {
-    "bimorphs": LAYOUT_BIMORPHS,        # RoboBee: two bimorphs, a = (theta_amp, theta_roll, theta_pitch, theta_yaw)
-    "unimorphs": LAYOUT_UNIMORPHS,      # Bee+: four unimorphs, a = (v1, v2, v3, v4)
+    "bimorphs": LAYOUT_BIMORPHS,  # RoboBee: two bimorphs, a = (theta_amp, theta_roll, theta_pitch, theta_yaw)
+    "unimorphs": LAYOUT_UNIMORPHS,  # Bee+: four unimorphs, a = (v1, v2, v3, v4)
 }
 FUTURE_DRIVES = {
     "rotors": "a rotorcraft's motors; components/actuation.py has no rotor layout yet (add one, then add "
-              "the kind to DRIVES)",
+    "the kind to DRIVES)",
 }
 
 
 # ---- the controller --------------------------------------------------------------------------
+
 
 def _gains(m, J, attitude_bandwidth, attitude_damping, position_bandwidth, position_damping):
     """Controller gains from bandwidths (rad/s) and damping ratios (model.md section 5).
@@ -65,11 +67,11 @@ def _gains(m, J, attitude_bandwidth, attitude_damping, position_bandwidth, posit
     wa, za, wp, zp = attitude_bandwidth, attitude_damping, position_bandwidth, position_damping
     gains = {}
     for i in range(3):
-        gains[f"K1_{i + 1}"] = 2 * J[i] * wa ** 2
+        gains[f"K1_{i + 1}"] = 2 * J[i] * wa**2
         gains[f"K2_{i + 1}"] = 2 * za * wa * J[i]
-        gains[f"Kp{i + 1}"] = m * wp ** 2
+        gains[f"Kp{i + 1}"] = m * wp**2
         gains[f"Kd{i + 1}"] = 2 * zp * wp * m
-        gains[f"Ki{i + 1}"] = 0.1 * m * wp ** 3
+        gains[f"Ki{i + 1}"] = 0.1 * m * wp**3
     return gains
 
 
@@ -80,29 +82,47 @@ BANDWIDTHS = (2 * pi * 6.0, 0.85, 2 * pi * 1.0, 0.85)
 # The flight every scenario starts from: take off at 1 s, climb 2 s to 10 cm, hover,
 # descend from 16 s for 2 s onto the table, power off at 19.5 s. Times in s, lengths in m.
 FLIGHT = {
-    "start1": 0.0, "start2": 0.0, "hover1": 0.0, "hover2": 0.0, "hover3": 0.10, "land3": -0.01,
-    "t_takeoff": 1.0, "t_climb": 2.0, "t_land": 16.0, "t_descent": 2.0, "t_off": 19.5,
-    "lateral_control": 1, "yaw_mode": 0, "psi_ref": 0.0,
-    "box1": 0.3, "box2": 0.3, "box3": 0.4,
-    "tilt_limit": radians(70.0),                    # Ma et al. 2013
+    "start1": 0.0,
+    "start2": 0.0,
+    "hover1": 0.0,
+    "hover2": 0.0,
+    "hover3": 0.10,
+    "land3": -0.01,
+    "t_takeoff": 1.0,
+    "t_climb": 2.0,
+    "t_land": 16.0,
+    "t_descent": 2.0,
+    "t_off": 19.5,
+    "lateral_control": 1,
+    "yaw_mode": 0,
+    "psi_ref": 0.0,
+    "box1": 0.3,
+    "box2": 0.3,
+    "box3": 0.4,
+    "tilt_limit": radians(70.0),  # Ma et al. 2013
     "airborne_altitude": 0.005,
-    "period": 0.0005,                               # 2 kHz, the paper's ground computer
+    "period": 0.0005,  # 2 kHz, the paper's ground computer
 }
 
 MOCAP = {
-    "sigma_r": 1e-4, "sigma_a": radians(0.3),       # Vicon accuracy
-    "latency": 1,                                   # one frame (2 ms); Vicon reports 2 to 5 ms
-    "dropout_probability": 0.0, "seed": 1, "seed_high": 0,
-    "lambda": 125.0,                                # estimate: trades noise for lag
-    "period": 0.002,                                # 500 Hz, the paper's Vicon rate
+    "sigma_r": 1e-4,
+    "sigma_a": radians(0.3),  # Vicon accuracy
+    "latency": 1,  # one frame (2 ms); Vicon reports 2 to 5 ms
+    "dropout_probability": 0.0,
+    "seed": 1,
+    "seed_high": 0,
+    "lambda": 125.0,  # estimate: trades noise for lag
+    "period": 0.002,  # 500 Hz, the paper's Vicon rate
 }
 
 
 # ---- the wing model (level 1, docs/wings.md) ---------------------------------------------------
 
-FLAPPING_FREQUENCY = 100.0                          # Hz, the paper
-STROKE = {"stroke_frequency": FLAPPING_FREQUENCY,   # resonance at the drive, estimate
-          "stroke_damping": 0.5}                    # at resonance the gain 1 / (2 zeta) is then 1, estimate
+FLAPPING_FREQUENCY = 100.0  # Hz, the paper
+STROKE = {
+    "stroke_frequency": FLAPPING_FREQUENCY,  # resonance at the drive, estimate
+    "stroke_damping": 0.5,
+}  # at resonance the gain 1 / (2 zeta) is then 1, estimate
 
 
 def lift_centre(amplitude):
@@ -119,7 +139,7 @@ def lift_centre_slope(amplitude):
 def stroke_response(frequency):
     """The stroke's complex response to a drive at `frequency` (Hz), relative to its static gain."""
     x = frequency / STROKE["stroke_frequency"]
-    return 1 / (1 - x ** 2 + 2j * STROKE["stroke_damping"] * x)
+    return 1 / (1 - x**2 + 2j * STROKE["stroke_damping"] * x)
 
 
 def split_cycle_yaw(r_cp, b_w, amplitude):
@@ -128,23 +148,35 @@ def split_cycle_yaw(r_cp, b_w, amplitude):
     (2/3) r_cp^2 b_w amplitude w0 Re(H(2 w0) conj(H(w0))^2) / |H(w0)|^3."""
     H1, H2 = stroke_response(FLAPPING_FREQUENCY), stroke_response(2 * FLAPPING_FREQUENCY)
     w0 = 2 * pi * FLAPPING_FREQUENCY
-    return 2 / 3 * r_cp ** 2 * b_w * amplitude * w0 * (H2 * H1.conjugate() ** 2).real / abs(H1) ** 3
+    return 2 / 3 * r_cp**2 * b_w * amplitude * w0 * (H2 * H1.conjugate() ** 2).real / abs(H1) ** 3
 
 
 def _absent_wing(i):
     """The neutral values of wing slot i (1..4) where a robot has no wing: zero stroke gain (the
     wing model skips a wing with gain 0), hinge at the centre of mass, side and sweep +1 (the only
     admissible magnitudes), no tilt."""
-    return {f"wing{i}_gain": 0.0, f"wing{i}_x": 0.0, f"wing{i}_y": 0.0, f"wing{i}_z": 0.0,
-            f"wing{i}_side": 1.0, f"wing{i}_sweep": 1.0, f"wing{i}_tilt": 0.0}
+    return {
+        f"wing{i}_gain": 0.0,
+        f"wing{i}_x": 0.0,
+        f"wing{i}_y": 0.0,
+        f"wing{i}_z": 0.0,
+        f"wing{i}_side": 1.0,
+        f"wing{i}_sweep": 1.0,
+        f"wing{i}_tilt": 0.0,
+    }
 
 
 # The plant's wing parameters for a robot without flapping wings: every slot absent (stroke gain 0,
 # so no stroke amplitude and no wing force even at wing model 1), no lift, drag or centre of
 # pressure. Wing model 0, a robot's default, never reads them; the stroke resonance is STROKE's,
 # only because the plant requires it positive. The one place these neutral values come from.
-NO_WINGS = {**STROKE, "r_cp": 0.0, "c_L": 0.0, "c_D": 0.0,
-            **{k: v for i in range(1, WING_COUNT + 1) for k, v in _absent_wing(i).items()}}
+NO_WINGS = {
+    **STROKE,
+    "r_cp": 0.0,
+    "c_L": 0.0,
+    "c_D": 0.0,
+    **{k: v for i in range(1, WING_COUNT + 1) for k, v in _absent_wing(i).items()},
+}
 
 
 def flapping_wings(m, amplitude, gain, r_cp, b_w, hinges, sides, sweeps, tilt=0.0):
@@ -161,20 +193,33 @@ def flapping_wings(m, amplitude, gain, r_cp, b_w, hinges, sides, sweeps, tilt=0.
     """
     n = len(hinges)
     if not 1 <= n <= WING_COUNT:
-        raise ValueError(f"{n} wing hinges: the wing model has 1 to {WING_COUNT} wings (a robot without wings "
-                         f"passes wings=None to parameter_set)")
+        raise ValueError(
+            f"{n} wing hinges: the wing model has 1 to {WING_COUNT} wings (a robot without wings "
+            f"passes wings=None to parameter_set)"
+        )
     if amplitude <= 0 or r_cp <= 0:
         raise ValueError(f"wings need a positive hover amplitude and r_cp (got {amplitude!r} rad, {r_cp!r} m)")
     w0 = 2 * pi * FLAPPING_FREQUENCY
-    values = {**STROKE, "r_cp": r_cp,
-              "c_L": m * G / (n * (amplitude * w0) ** 2 / 2 * cos(tilt)),
-              "c_D": pi * r_cp * b_w / (4 * n * amplitude * w0)}
+    values = {
+        **STROKE,
+        "r_cp": r_cp,
+        "c_L": m * G / (n * (amplitude * w0) ** 2 / 2 * cos(tilt)),
+        "c_D": pi * r_cp * b_w / (4 * n * amplitude * w0),
+    }
     for i in range(WING_COUNT):
         if i < n:
             x, y, z = hinges[i]
-            values.update({f"wing{i + 1}_gain": gain, f"wing{i + 1}_x": x, f"wing{i + 1}_y": y,
-                           f"wing{i + 1}_z": z, f"wing{i + 1}_side": sides[i], f"wing{i + 1}_sweep": sweeps[i],
-                           f"wing{i + 1}_tilt": tilt if i in (0, 3) else -tilt})
+            values.update(
+                {
+                    f"wing{i + 1}_gain": gain,
+                    f"wing{i + 1}_x": x,
+                    f"wing{i + 1}_y": y,
+                    f"wing{i + 1}_z": z,
+                    f"wing{i + 1}_side": sides[i],
+                    f"wing{i + 1}_sweep": sweeps[i],
+                    f"wing{i + 1}_tilt": tilt if i in (0, 3) else -tilt,
+                }
+            )
         else:
             values.update(_absent_wing(i + 1))
     return values
@@ -188,6 +233,7 @@ def has_wings(parameters):
 
 
 # ---- a complete parameter set ------------------------------------------------------------------
+
 
 def parameter_set(*, drive, m, J, b_w, z_w, c_yaw, M, a_min, a_max, G_stroke, U_max, wings=None, mocap=MOCAP):
     """A robot's complete parameter set {component: {parameter: value}} at wing model 0 (level 0).
@@ -204,18 +250,35 @@ def parameter_set(*, drive, m, J, b_w, z_w, c_yaw, M, a_min, a_max, G_stroke, U_
     gains = _gains(m, J, *BANDWIDTHS)
     return {
         "plant": {
-            "m": m, "J1": J[0], "J2": J[1], "J3": J[2], "b_w": b_w, "z_w": z_w, "c_yaw": c_yaw,
-            "tau_offset1": 0.0, "tau_offset2": 0.0, "tau_offset3": 0.0,
-            "r1_start": 0.0, "r2_start": 0.0, "yaw_start": 0.0,
-            "wing_model": WING_AVERAGED, "dt_internal": 0.0005, "period": 0.0005,
-            **matrix_values(M, "M_true"), **(NO_WINGS if wings is None else wings),
+            "m": m,
+            "J1": J[0],
+            "J2": J[1],
+            "J3": J[2],
+            "b_w": b_w,
+            "z_w": z_w,
+            "c_yaw": c_yaw,
+            "tau_offset1": 0.0,
+            "tau_offset2": 0.0,
+            "tau_offset3": 0.0,
+            "r1_start": 0.0,
+            "r2_start": 0.0,
+            "yaw_start": 0.0,
+            "wing_model": WING_AVERAGED,
+            "dt_internal": 0.0005,
+            "period": 0.0005,
+            **matrix_values(M, "M_true"),
+            **(NO_WINGS if wings is None else wings),
         },
         "actuation": {
             **matrix_values(M, "M_nom"),
             **{f"a_min{i + 1}": a_min[i] for i in range(4)},
             **{f"a_max{i + 1}": a_max[i] for i in range(4)},
-            "saturation_mode": 1, "drive_layout": DRIVES[drive], "frequency": FLAPPING_FREQUENCY,
-            "G": G_stroke, "U_max": U_max, "period": 0.0005,
+            "saturation_mode": 1,
+            "drive_layout": DRIVES[drive],
+            "frequency": FLAPPING_FREQUENCY,
+            "G": G_stroke,
+            "U_max": U_max,
+            "period": 0.0005,
         },
         "mocap": dict(mocap),
         "controller": {"m": m, **gains, "integral_limit": 0.2 * m * G, **FLIGHT},
@@ -230,8 +293,10 @@ def with_flapping_wings(parameters):
 
     A set without flapping wings (`has_wings` false) has no level 1: ValueError."""
     if not has_wings(parameters):
-        raise ValueError("the parameter set has no flapping wings (every wing's stroke gain is 0): "
-                         "it flies only the stroke-averaged map (wing model 0)")
+        raise ValueError(
+            "the parameter set has no flapping wings (every wing's stroke gain is 0): "
+            "it flies only the stroke-averaged map (wing model 0)"
+        )
     p = {component: dict(values) for component, values in parameters.items()}
     p["plant"]["wing_model"] = WING_FLAPPING
     actuation = p["actuation"]
@@ -244,6 +309,7 @@ def with_flapping_wings(parameters):
 
 # ---- the registry ------------------------------------------------------------------------------
 
+
 def _unknown_drive(drive):
     if drive in FUTURE_DRIVES:
         return f"drive {drive!r} is not available yet: {FUTURE_DRIVES[drive]}"
@@ -253,11 +319,12 @@ def _unknown_drive(drive):
 @dataclass(frozen=True)
 class Robot:
     """A registered robot. `parameters()` (or calling the robot) gives a fresh complete parameter set."""
-    name: str                                   # the parameter set's and the CLI's name: lower case, no spaces
-    description: str                            # one line: mass, wings, the paper's equations
-    drive: str                                  # a kind of DRIVES: "bimorphs" or "unimorphs"
-    make: Callable[[], dict] = field(repr=False)    # () -> {component: {parameter: value}}, at wing model 0
-    sources: tuple[str, ...] = ()               # where the values come from; each is named in the module docstring
+
+    name: str  # the parameter set's and the CLI's name: lower case, no spaces
+    description: str  # one line: mass, wings, the paper's equations
+    drive: str  # a kind of DRIVES: "bimorphs" or "unimorphs"
+    make: Callable[[], dict] = field(repr=False)  # () -> {component: {parameter: value}}, at wing model 0
+    sources: tuple[str, ...] = ()  # where the values come from; each is named in the module docstring
 
     def __post_init__(self):
         if not re.fullmatch(r"[a-z][a-z0-9_]*", self.name):
@@ -270,11 +337,12 @@ class Robot:
         values = self.make()
         layout = values["actuation"]["drive_layout"]
         if layout != DRIVES[self.drive]:
-            raise ValueError(f"robot {self.name!r} declares the drive {self.drive!r} but its parameter set has "
-                             f"drive_layout {layout}")
+            raise ValueError(
+                f"robot {self.name!r} declares the drive {self.drive!r} but its parameter set has drive_layout {layout}"
+            )
         return values
 
-    __call__ = parameters                       # ROBOTS[name]() as before the registry
+    __call__ = parameters  # ROBOTS[name]() as before the registry
 
     @cached_property
     def has_wings(self):
@@ -311,8 +379,10 @@ def winged_robots():
 # ---- the robots: every module of this folder, the paper's two first -----------------------------
 
 _FIRST = ("robobee", "beeplus")
-for _name in [*_FIRST, *sorted(m.name for m in pkgutil.iter_modules(__path__)
-                               if not m.name.startswith("_") and m.name not in _FIRST)]:
+for _name in [
+    *_FIRST,
+    *sorted(m.name for m in pkgutil.iter_modules(__path__) if not m.name.startswith("_") and m.name not in _FIRST),
+]:
     importlib.import_module(f"{__name__}.{_name}")
 
 robobee = ROBOTS["robobee"].make

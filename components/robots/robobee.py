@@ -6,6 +6,7 @@ z_w; Fuller for the yaw damping c_yaw; the wind tunnel for the wing drag b_w. Va
 *estimate* have no published figure. docs/model.md has the derivations and the table of values,
 docs/wings.md the flapping wings' (level 1), which the map near hover agrees with.
 """
+
 from ..plant import G
 from . import Robot, flapping_wings, lift_centre, lift_centre_slope, parameter_set, register, split_cycle_yaw
 
@@ -17,14 +18,14 @@ def _diagonal(*k):
 
 def robobee():
     """75-mg two-winged RoboBee (EQ04)."""
-    m = 75e-6                                        # the paper
-    phi_hover = 0.96                                 # rad, estimate
-    k_amp = m * G / phi_hover                        # N/rad, from hover trim
-    k_pitch = 7e-6                                   # N m/rad: lift slope x 9 mm arm
-    f_max = 1343e-6                                  # N (137 mg), the paper
-    tau_max = 1.5e-6                                 # N m, Harvard models
-    yaw_max = 5e-8                                   # N m, weak split-cycle authority (1e-7 N m x 0.5), estimate
-    G_stroke, z_w, b_w = 7e-3, 9e-3, 2.0e-4          # estimate: hover at about 137 V; RoboBee models; wind tunnel
+    m = 75e-6  # the paper
+    phi_hover = 0.96  # rad, estimate
+    k_amp = m * G / phi_hover  # N/rad, from hover trim
+    k_pitch = 7e-6  # N m/rad: lift slope x 9 mm arm
+    f_max = 1343e-6  # N (137 mg), the paper
+    tau_max = 1.5e-6  # N m, Harvard models
+    yaw_max = 5e-8  # N m, weak split-cycle authority (1e-7 N m x 0.5), estimate
+    G_stroke, z_w, b_w = 7e-3, 9e-3, 2.0e-4  # estimate: hover at about 137 V; RoboBee models; wind tunnel
     # Level 1: both hinges on the mid-plane at z_w; a positive stroke angle moves the wings aft
     # (sweep -1), so that a positive mean-stroke offset puts the lift behind the centre of mass
     # and pitches the thrust forward, as k_pitch > 0 says. k_pitch sets r_cp; the same wings
@@ -33,17 +34,31 @@ def robobee():
     r_cp = k_pitch / (m * G * lift_centre(phi_hover))
     k_roll = r_cp * m * G * (lift_centre(phi_hover) / phi_hover + lift_centre_slope(phi_hover) / 2)
     k_yaw = split_cycle_yaw(r_cp, b_w, phi_hover)
-    wings = flapping_wings(m, phi_hover, G_stroke, r_cp, b_w, hinges=[(0.0, 0.0, z_w)] * 2, sides=(1.0, -1.0),
-                           sweeps=(-1.0, -1.0))
+    wings = flapping_wings(
+        m, phi_hover, G_stroke, r_cp, b_w, hinges=[(0.0, 0.0, z_w)] * 2, sides=(1.0, -1.0), sweeps=(-1.0, -1.0)
+    )
     return parameter_set(
-        drive="bimorphs",                            # two bimorphs with the split cycle (EQ04)
-        m=m, J=(1.42e-9, 1.34e-9, 0.45e-9),          # kg m^2, Harvard models
-        b_w=b_w, z_w=z_w, c_yaw=2.6e-8,              # Fuller
+        drive="bimorphs",  # two bimorphs with the split cycle (EQ04)
+        m=m,
+        J=(1.42e-9, 1.34e-9, 0.45e-9),  # kg m^2, Harvard models
+        b_w=b_w,
+        z_w=z_w,
+        c_yaw=2.6e-8,  # Fuller
         M=_diagonal(k_amp, k_roll, k_pitch, k_yaw),
         a_min=(0.0, -tau_max / k_roll, -tau_max / k_pitch, -yaw_max / k_yaw),
         a_max=(f_max / k_amp, tau_max / k_roll, tau_max / k_pitch, yaw_max / k_yaw),
-        G_stroke=G_stroke, U_max=300.0, wings=wings)
+        G_stroke=G_stroke,
+        U_max=300.0,
+        wings=wings,
+    )
 
 
-register(Robot("robobee", "75-mg two-winged RoboBee (EQ04)", "bimorphs", robobee,
-               sources=("Calderon et al. 2019", "Fuller", "Chirarattananon", "docs/model.md", "docs/wings.md")))
+register(
+    Robot(
+        "robobee",
+        "75-mg two-winged RoboBee (EQ04)",
+        "bimorphs",
+        robobee,
+        sources=("Calderon et al. 2019", "Fuller", "Chirarattananon", "docs/model.md", "docs/wings.md"),
+    )
+)

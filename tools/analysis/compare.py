@@ -5,6 +5,7 @@ per recorded instant (tools/run.py writes it with numpy savetxt). Instants are m
 nanosecond. A value that is NaN (or +-inf) in one folder and not at the same instant in the other
 is an infinite difference; NaN against NaN, or inf against the same inf, is equal.
 """
+
 import math
 import sys
 from dataclasses import dataclass
@@ -12,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-TICKS_PER_S = 1e9           # instants are matched to the nanosecond
+TICKS_PER_S = 1e9  # instants are matched to the nanosecond
 
 
 class CompareError(ValueError):
@@ -35,8 +36,9 @@ def load_result(folder):
     while lines and not lines[-1].strip():
         lines.pop()
     if not lines:
-        raise CompareError(f"{path}: empty file, expected a header line 'time,component.variable,...' "
-                           "and one row per instant")
+        raise CompareError(
+            f"{path}: empty file, expected a header line 'time,component.variable,...' and one row per instant"
+        )
     columns = _header(path, lines[0])
     body = lines[1:]
     if not body:
@@ -47,11 +49,12 @@ def load_result(folder):
     try:
         data = np.loadtxt(body, delimiter=",", comments=None, ndmin=2, dtype=np.float64)
     except ValueError as error:
-        raise CompareError(_first_bad_row(path, columns, body)
-                           or f"{path}: not a table of numbers ({error})") from None
+        raise CompareError(_first_bad_row(path, columns, body) or f"{path}: not a table of numbers ({error})") from None
     if data.shape != (len(body), len(columns)):
-        raise CompareError(_first_bad_row(path, columns, body)
-                           or f"{path}: {data.shape[1]} values per row, the header has {len(columns)} columns")
+        raise CompareError(
+            _first_bad_row(path, columns, body)
+            or f"{path}: {data.shape[1]} values per row, the header has {len(columns)} columns"
+        )
     _check_times(path, data[:, 0])
     return columns, data
 
@@ -59,15 +62,16 @@ def load_result(folder):
 def _header(path, line):
     columns = [name.strip() for name in line.split(",")]
     if columns[0] != "time":
-        raise CompareError(f"{path}: line 1: the first column is {columns[0][:40]!r}, expected 'time' "
-                           "(a header line 'time,component.variable,...')")
+        raise CompareError(
+            f"{path}: line 1: the first column is {columns[0][:40]!r}, expected 'time' "
+            "(a header line 'time,component.variable,...')"
+        )
     seen = {}
     for number, name in enumerate(columns, start=1):
         if not name:
             raise CompareError(f"{path}: line 1: column {number} has no name")
         if name in seen:
-            raise CompareError(f"{path}: line 1: column {name!r} appears twice (columns {seen[name]} "
-                               f"and {number})")
+            raise CompareError(f"{path}: line 1: column {name!r} appears twice (columns {seen[name]} and {number})")
         seen[name] = number
     return columns
 
@@ -100,8 +104,10 @@ def _check_times(path, times):
     steps = np.diff(ticks)
     if np.any(steps <= 0):
         row = int(np.argmax(steps <= 0)) + 1
-        raise CompareError(f"{path}: line {row + 2}: time {float(times[row])!r} does not increase "
-                           f"(the row before has {float(times[row - 1])!r})")
+        raise CompareError(
+            f"{path}: line {row + 2}: time {float(times[row])!r} does not increase "
+            f"(the row before has {float(times[row - 1])!r})"
+        )
 
 
 def _ticks(times):
@@ -111,15 +117,16 @@ def _ticks(times):
 @dataclass
 class Comparison:
     """Two results matched on their common instants and shared variables."""
+
     path_a: Path
     path_b: Path
     columns_a: list
     columns_b: list
     a: np.ndarray
     b: np.ndarray
-    rows_a: np.ndarray          # indices of the common instants in a and in b
+    rows_a: np.ndarray  # indices of the common instants in a and in b
     rows_b: np.ndarray
-    shared: list                # the variables both have, in A's order
+    shared: list  # the variables both have, in A's order
 
     @property
     def same_instants(self):
@@ -127,8 +134,7 @@ class Comparison:
 
     def pair(self, name):
         """A's and B's values of `name` at the common instants."""
-        return (self.a[self.rows_a, self.columns_a.index(name)],
-                self.b[self.rows_b, self.columns_b.index(name)])
+        return (self.a[self.rows_a, self.columns_a.index(name)], self.b[self.rows_b, self.columns_b.index(name)])
 
     def report(self):
         """[(variable, largest absolute difference, relative to A's range)], largest relative first."""
@@ -149,10 +155,14 @@ class Comparison:
 
     def instants(self):
         """One line on how the instants of A and B differ."""
+
         def span(path, data):
             return f"{path} has {len(data)} ({data[0, 0]:g} to {data[-1, 0]:g} s)"
-        return (f"the instants differ: {span(self.path_a, self.a)}, {span(self.path_b, self.b)}, "
-                f"{len(self.rows_a)} in common")
+
+        return (
+            f"the instants differ: {span(self.path_a, self.a)}, {span(self.path_b, self.b)}, "
+            f"{len(self.rows_a)} in common"
+        )
 
     def why(self, name):
         """One line on where `name` differs most, for a difference that is not a finite share of
@@ -165,12 +175,13 @@ class Comparison:
             odd = np.isnan(values) & ~np.isnan(other)
             if odd.any():
                 first = int(np.argmax(odd))
-                return (f"{name} is NaN in {here} and not in {there} at {int(odd.sum())} instants, "
-                        f"the first t={times[first]:g} s")
+                return (
+                    f"{name} is NaN in {here} and not in {there} at {int(odd.sum())} instants, "
+                    f"the first t={times[first]:g} s"
+                )
         worst = int(np.argmax(d))
         if not np.isfinite(d[worst]):
-            return (f"{name} is {x[worst]:g} in {self.path_a} and {y[worst]:g} in {self.path_b} "
-                    f"at t={times[worst]:g} s")
+            return f"{name} is {x[worst]:g} in {self.path_a} and {y[worst]:g} in {self.path_b} at t={times[worst]:g} s"
         return f"{name} is constant in {self.path_a} and differs by {d[worst]:.3g} at t={times[worst]:g} s"
 
 
@@ -192,16 +203,20 @@ def match(folder_a, folder_b):
     in_b = set(columns_b[1:])
     shared = [c for c in columns_a[1:] if c in in_b]
     if not shared:
+
         def names(columns):
             listed = ", ".join(columns[1:4]) + (", ..." if len(columns) > 4 else "")
             return f"{len(columns) - 1} ({listed})" if len(columns) > 1 else "none"
-        raise CompareError(f"{path_a} and {path_b} share no variable besides time: "
-                           f"{names(columns_a)} against {names(columns_b)}")
-    _, rows_a, rows_b = np.intersect1d(_ticks(a[:, 0]), _ticks(b[:, 0]), assume_unique=True,
-                                       return_indices=True)
+
+        raise CompareError(
+            f"{path_a} and {path_b} share no variable besides time: {names(columns_a)} against {names(columns_b)}"
+        )
+    _, rows_a, rows_b = np.intersect1d(_ticks(a[:, 0]), _ticks(b[:, 0]), assume_unique=True, return_indices=True)
     if len(rows_a) == 0:
-        raise CompareError(f"{path_a} ({a[0, 0]:g} to {a[-1, 0]:g} s) and {path_b} "
-                           f"({b[0, 0]:g} to {b[-1, 0]:g} s) share no time instant")
+        raise CompareError(
+            f"{path_a} ({a[0, 0]:g} to {a[-1, 0]:g} s) and {path_b} "
+            f"({b[0, 0]:g} to {b[-1, 0]:g} s) share no time instant"
+        )
     return Comparison(path_a, path_b, columns_a, columns_b, a, b, rows_a, rows_b, shared)
 
 
@@ -239,8 +254,11 @@ def main(folder_a, folder_b, tolerance=1e-9, show=10, common_times=False, out=No
         raise CompareError(f"--show {show!r}: must be a whole number >= 0")
     comparison = match(folder_a, folder_b)
     report = comparison.report()
-    print(f"{len(report)} variables over {len(comparison.rows_a)} common instants; largest differences "
-          f"(absolute, relative to the range in {folder_a}):", file=out)
+    print(
+        f"{len(report)} variables over {len(comparison.rows_a)} common instants; largest differences "
+        f"(absolute, relative to the range in {folder_a}):",
+        file=out,
+    )
     for name, absolute, relative in report[:show]:
         print(f"  {name:<28} {absolute:12.4g} {relative:12.4g}", file=out)
     failed = False

@@ -1,4 +1,5 @@
 """figure.png of a run, in the paper's style: reference dashed, measured solid, per axis."""
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -27,10 +28,20 @@ def plot(result, summary, path):
         when = summary.get("fell_at_s") or summary["end_time"]
         for ax in axes:
             ax.axvline(when, color="r", lw=1)
-        axes[0].annotate(summary["status"].replace("_", " "), (when, 0.95),
-                         xycoords=("data", "axes fraction"), color="r", ha="right", va="top", fontsize=8)
-    ended = (f"fell at {summary['fell_at_s']:.2f} s" if summary.get("fell_at_s")
-             else f"{summary['status']}, {summary['end_time']:.2f} s")
+        axes[0].annotate(
+            summary["status"].replace("_", " "),
+            (when, 0.95),
+            xycoords=("data", "axes fraction"),
+            color="r",
+            ha="right",
+            va="top",
+            fontsize=8,
+        )
+    ended = (
+        f"fell at {summary['fell_at_s']:.2f} s"
+        if summary.get("fell_at_s")
+        else f"{summary['status']}, {summary['end_time']:.2f} s"
+    )
     fig.suptitle(f"{summary['scenario']} ({summary['robot']}): {ended}")
     fig.tight_layout()
     fig.savefig(path, dpi=100)

@@ -5,6 +5,7 @@ airborne time, the largest horizontal and altitude errors, roll and pitch, the s
 fraction, whether and when the robot fell or stayed on the table, and the longest airborne
 stretch (for the wingbeat analysis). Nothing in it grows with the length of the flight.
 """
+
 import math
 
 import numpy as np
@@ -15,7 +16,7 @@ from fwmav.tools.cosim.recording import STATUS_COMPLETED, STATUS_SAFETY_CUTOFF, 
 
 STATUS_FELL = "fell"
 STATUS_GROUNDED = "grounded"
-FALL_HEIGHT = 0.01          # m: back on the table from this high, while the reference is as high, is a fall
+FALL_HEIGHT = 0.01  # m: back on the table from this high, while the reference is as high, is a fall
 
 
 class FlightFigures:
@@ -24,14 +25,18 @@ class FlightFigures:
     def open(self, columns):
         self.col = {name: i for i, name in enumerate(columns)}
         self.rows = self.airborne_rows = self.saturated_rows = 0
-        self.maxima = {"max_horizontal_error_m": None, "max_altitude_error_m": None,
-                       "max_roll_deg": None, "max_pitch_deg": None}
+        self.maxima = {
+            "max_horizontal_error_m": None,
+            "max_altitude_error_m": None,
+            "max_roll_deg": None,
+            "max_pitch_deg": None,
+        }
         self.first_time = self.second_time = None
-        self.first_up = None            # row index of the first row more than FALL_HEIGHT up
-        self.fall = None                # (row index, time, reference height) of the first fall
-        self.asked_up = None            # time at which the reference first rose FALL_HEIGHT
-        self.stretch_start = None       # row index where the current airborne stretch began
-        self.longest = (0, 0)           # (start, end) row indices of the longest airborne stretch
+        self.first_up = None  # row index of the first row more than FALL_HEIGHT up
+        self.fall = None  # (row index, time, reference height) of the first fall
+        self.asked_up = None  # time at which the reference first rose FALL_HEIGHT
+        self.stretch_start = None  # row index where the current airborne stretch began
+        self.longest = (0, 0)  # (start, end) row indices of the longest airborne stretch
 
     def add(self, block):
         c, first = self.col, self.rows
@@ -79,8 +84,12 @@ class FlightFigures:
         # the error counts against the reference clamped to the table, where the robot can be.
         e3 = a[:, c["plant.r3"]] - np.maximum(a[:, c["controller.rd3"]], 0.0)
         roll, pitch = roll_pitch_deg(*(a[:, c[f"plant.q{j}"]] for j in range(4)))
-        for name, values in (("max_horizontal_error_m", np.hypot(e1, e2)), ("max_altitude_error_m", np.abs(e3)),
-                             ("max_roll_deg", np.abs(roll)), ("max_pitch_deg", np.abs(pitch))):
+        for name, values in (
+            ("max_horizontal_error_m", np.hypot(e1, e2)),
+            ("max_altitude_error_m", np.abs(e3)),
+            ("max_roll_deg", np.abs(roll)),
+            ("max_pitch_deg", np.abs(pitch)),
+        ):
             largest = float(np.max(values))
             old = self.maxima[name]
             self.maxima[name] = largest if old is None or largest > old or math.isnan(largest) else old
@@ -109,12 +118,19 @@ def summarize(result: Result, figures: FlightFigures) -> dict:
         reason = f"fell onto the table at t = {when:.3f} s, with the reference {100 * height:.1f} cm above it"
     elif status == STATUS_COMPLETED and figures.asked_up is not None and figures.first_up is None:
         status = STATUS_GROUNDED
-        reason = (f"never rose {100 * FALL_HEIGHT:.0f} cm above the table, though the reference did "
-                  f"from t = {figures.asked_up:.3f} s")
+        reason = (
+            f"never rose {100 * FALL_HEIGHT:.0f} cm above the table, though the reference did "
+            f"from t = {figures.asked_up:.3f} s"
+        )
     airborne = figures.airborne_rows
-    return {"status": status, "end_time": result.end_time, "reason": reason,
-            "airborne_time_s": float(airborne * figures.row_interval()),
-            "fell_at_s": None if figures.fall is None else figures.fall[1], **figures.maxima,
-            "saturated_fraction": figures.saturated_rows / airborne if airborne else None,
-            "wall_time_s": result.wall_time,
-            "realtime_factor": result.end_time / result.wall_time if result.wall_time > 0 else math.inf}
+    return {
+        "status": status,
+        "end_time": result.end_time,
+        "reason": reason,
+        "airborne_time_s": float(airborne * figures.row_interval()),
+        "fell_at_s": None if figures.fall is None else figures.fall[1],
+        **figures.maxima,
+        "saturated_fraction": figures.saturated_rows / airborne if airborne else None,
+        "wall_time_s": result.wall_time,
+        "realtime_factor": result.end_time / result.wall_time if result.wall_time > 0 else math.inf,
+    }

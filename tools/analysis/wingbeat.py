@@ -6,10 +6,11 @@ Hann-windowed Fourier coefficient there, 2 |sum w x exp(-2 pi i f t)| / sum w: e
 sinusoid of that frequency, while the slow control motions, hundreds of frequency bins away,
 leak into it negligibly.
 """
+
 import numpy as np
 
-TRIM_S = 0.5            # s left out at each end of the flight
-MAX_WINDOW_S = 30.0     # s: the longest window analysed (memory stays bounded for any flight)
+TRIM_S = 0.5  # s left out at each end of the flight
+MAX_WINDOW_S = 30.0  # s: the longest window analysed (memory stays bounded for any flight)
 
 
 def roll_pitch_deg(q0, q1, q2, q3):
@@ -48,7 +49,7 @@ def window_rows(result, window, csv_path):
     if not len(window):
         return np.empty((0, len(result.columns)))
     if result.stride == 1:
-        return result.data[window.start:window.stop]
+        return result.data[window.start : window.stop]
     return np.loadtxt(csv_path, delimiter=",", skiprows=1 + window.start, max_rows=len(window), ndmin=2)
 
 
@@ -78,6 +79,7 @@ def plot_wingbeats(rows, columns, summary, wingbeat_hz, path, beats=5):
     """wingbeats.png: roll and pitch over a few wingbeats mid-flight, and the spectrum of pitch,
     from the analysed window's rows."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -97,8 +99,14 @@ def plot_wingbeats(rows, columns, summary, wingbeat_hz, path, beats=5):
         frequencies = np.fft.rfftfreq(len(t), t[1] - t[0])
         bottom.semilogy(frequencies[1:], spectrum[1:], "C2", lw=1)
         bottom.axvline(wingbeat_hz, color="k", ls="--", lw=0.8)
-        bottom.annotate(f"wingbeat {wingbeat_hz:g} Hz: pitch {summary['wingbeat_pitch_amplitude_deg']:.3g} deg",
-                        (wingbeat_hz, 0.95), xycoords=("data", "axes fraction"), ha="left", va="top", fontsize=8)
+        bottom.annotate(
+            f"wingbeat {wingbeat_hz:g} Hz: pitch {summary['wingbeat_pitch_amplitude_deg']:.3g} deg",
+            (wingbeat_hz, 0.95),
+            xycoords=("data", "axes fraction"),
+            ha="left",
+            va="top",
+            fontsize=8,
+        )
         bottom.set_xlabel("frequency (Hz)")
         bottom.set_ylabel("pitch amplitude (deg)")
         bottom.set_title(f"spectrum of pitch over {t[-1] - t[0]:.1f} s of flight", fontsize=9)

@@ -10,6 +10,7 @@ are exposed by the toolbox itself as locals of that name, because a container na
 embedded FMU after its file's stem in lower case (`Plant.fmu` -> `plant`), which is our
 component name. fmpy's `simulate_fmu` then runs it.
 """
+
 import json
 import shutil
 import time
@@ -25,17 +26,22 @@ def describe(system, step_size, overrides=None):
     files = {c.name: c.fmu.name for c in system.components}
     for name, file in files.items():
         if Path(file).stem.lower() != name:
-            raise MasterError(f"component {name}: a container would call its FMU {Path(file).stem.lower()!r}; "
-                              f"the component must be named after its FMU file")
+            raise MasterError(
+                f"component {name}: a container would call its FMU {Path(file).stem.lower()!r}; "
+                f"the component must be named after its FMU file"
+            )
     linked = {(a, x) for a, x, _, _ in system.connections}
     kinds = {(c.name, n): kind for c in system.components for n, (kind, _) in c.parameters.items()}
     start = {(c.name, n): v for c in system.components for n, (_, v) in c.parameters.items()}
-    for key, value in (overrides or {}).items():          # names checked by tools.run before
+    for key, value in (overrides or {}).items():  # names checked by tools.run before
         name = tuple(key.split(".", 1))
-        start[name] = int(value) if kinds[name] == "Integer" else float(value)   # --set gives floats
+        start[name] = int(value) if kinds[name] == "Integer" else float(value)  # --set gives floats
     return {
-        "name": "rig.fmu", "step_size": step_size,
-        "auto_link": False, "auto_input": False, "auto_output": False,
+        "name": "rig.fmu",
+        "step_size": step_size,
+        "auto_link": False,
+        "auto_input": False,
+        "auto_output": False,
         "fmu": sorted(files.values()),
         "link": [[files[a], x, files[b], y] for a, x, b, y in system.connections],
         "output": [[files[c], v, f"{c}.{v}"] for c, v in output_columns(system) if (c, v) not in linked],
@@ -64,8 +70,9 @@ def build_container(system, target, overrides=None):
     return target
 
 
-def run_container(system, workdir, stop_time, stop_signals=(), progress=None, overrides=None, recorder=None,
-                  stop_request=None):
+def run_container(
+    system, workdir, stop_time, stop_signals=(), progress=None, overrides=None, recorder=None, stop_request=None
+):
     """Build the container of the system and run it with fmpy.simulate_fmu."""
     from fmpy import simulate_fmu
     from fmpy.fmi1 import FMICallException
@@ -89,8 +96,11 @@ def run_container(system, workdir, stop_time, stop_signals=(), progress=None, ov
             seen["end"] = float(values[0])
             values = values[1:]
             if run.non_finite(values):
-                seen["stop"] = (STATUS_ERROR, f"container: {run.non_finite(values)} at t = {t:.4f} s: "
-                                              f"the flight cannot go on (NaN: an FMU failed)")
+                seen["stop"] = (
+                    STATUS_ERROR,
+                    f"container: {run.non_finite(values)} at t = {t:.4f} s: "
+                    f"the flight cannot go on (NaN: an FMU failed)",
+                )
             elif any(values[i] != 0.0 for i in run.stops):
                 seen["stop"] = (STATUS_SAFETY_CUTOFF, ", ".join(stop_signals) + f" at t = {t:.4f} s")
         del fmpy_rows.rows[:-1]
@@ -102,13 +112,21 @@ def run_container(system, workdir, stop_time, stop_signals=(), progress=None, ov
 
     started = time.perf_counter()
     try:
-        simulate_fmu(str(container), stop_time=stop_time, step_size=run.base, output_interval=run.base,
-                     output=names, step_finished=step_finished, set_stop_time=False)
+        simulate_fmu(
+            str(container),
+            stop_time=stop_time,
+            step_size=run.base,
+            output_interval=run.base,
+            output=names,
+            step_finished=step_finished,
+            set_stop_time=False,
+        )
     except FMICallException as error:
         if "order" not in seen:
             raise MasterError(f"container: initialisation failed: {error}") from None
-        seen.setdefault("stop", (STATUS_ERROR, f"container: {error} (an embedded FMU failed; "
-                                               f"--host fmpy shows its message)"))
+        seen.setdefault(
+            "stop", (STATUS_ERROR, f"container: {error} (an embedded FMU failed; --host fmpy shows its message)")
+        )
     wall = time.perf_counter() - started
     status, reason = seen.get("stop", (STATUS_COMPLETED, "reached the stop time"))
     return run.recorder.finish(status, seen["end"], reason, wall)

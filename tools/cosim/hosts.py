@@ -7,6 +7,7 @@ step, so that the result has the columns and rows of tools.master's. Overrides (
 written into the archive's parameter set first (tools.ssp.repack), so every host gets them the
 same way. What the hosts do differently is in docs/hosts.md.
 """
+
 import time
 from ctypes import byref, c_double
 from math import isfinite
@@ -69,8 +70,9 @@ class _Run:
         if initial_row:
             row = read()
             if self.non_finite(row):
-                raise MasterError(f"{host}: {self.non_finite(row)} after initialisation: "
-                                  f"that component refused its parameters")
+                raise MasterError(
+                    f"{host}: {self.non_finite(row)} after initialisation: that component refused its parameters"
+                )
             record([0.0, *row])
             recorded = 1
         status, reason, tick = STATUS_COMPLETED, "reached the stop time", 0
@@ -92,8 +94,13 @@ class _Run:
             recorded += 1
             bad = self.non_finite(row)
             if bad:
-                status, reason = STATUS_ERROR, (f"{host}: {bad} after the step at t = {t:.4f} s: the flight "
-                                                f"cannot go on (NaN: that FMU failed; --host fmpy shows its message)")
+                status, reason = (
+                    STATUS_ERROR,
+                    (
+                        f"{host}: {bad} after the step at t = {t:.4f} s: the flight "
+                        f"cannot go on (NaN: that FMU failed; --host fmpy shows its message)"
+                    ),
+                )
                 break
             if any(row[i] != 0.0 for i in self.stops):
                 status = STATUS_SAFETY_CUTOFF
@@ -117,7 +124,7 @@ def run_ecos(archive, system, stop_time, stop_signals=(), progress=None, recorde
     """ecos imports the .ssp and applies the parameter set named at init."""
     try:
         from ecospy import EcosSimulation
-    except OSError as error:             # the wheel needs Debian's libtbb12
+    except OSError as error:  # the wheel needs Debian's libtbb12
         raise MasterError(f"ecos cannot load: {error} (Debian: apt-get install libtbb12)") from None
     run = _Run(system, stop_time, stop_signals, recorder, stop_request)
     try:
@@ -125,7 +132,7 @@ def run_ecos(archive, system, stop_time, stop_signals=(), progress=None, recorde
     except Exception as error:
         raise MasterError(f"ecos: {archive}: {error}") from None
     names = [f"{c}::{v}".encode() for c, v in run.columns]
-    value, get_real, handle = c_double(), sim._get_real, sim.sim     # ecospy's own ctypes getter, once
+    value, get_real, handle = c_double(), sim._get_real, sim.sim  # ecospy's own ctypes getter, once
     reference = byref(value)
 
     def read():
@@ -175,7 +182,7 @@ def run_libcosim(archive, system, stop_time, stop_signals=(), progress=None, rec
     for component, _ in run.columns:
         if component not in references:
             references[component] = {v.name.decode(): v.reference for v in execution.slave_variables(index[component])}
-    groups = []                           # per component: (slave index, value references), in column order
+    groups = []  # per component: (slave index, value references), in column order
     for component in dict.fromkeys(c for c, _ in run.columns):
         groups.append((index[component], [references[component][v] for c, v in run.columns if c == component]))
 
@@ -196,6 +203,7 @@ def ecos_command():
     """The `ecos` command-line program that the ecospy wheel ships (tools/setup.sh makes it executable)."""
     import importlib.util
     from pathlib import Path
+
     spec = importlib.util.find_spec("ecospy")
     if spec is None:
         raise MasterError("ecospy is not installed (pip install -e '.[hosts]')")

@@ -6,14 +6,16 @@ The master (tools.cosim.master) must give the same flight through the FMUs to th
 (tests/test_rig.py), and benchmarks/rig_speed.py times the two against each other. Like the master
 it knows no component by name: whatever is registered (fwmav.components.registry) is stepped.
 """
+
 import math
 
 import numpy as np
 
 from fwmav.components.registry import CONNECTIONS, REGISTRY, complete
 
-PLANT_STATE = tuple(f"plant.{v}" for v in ("r1", "r2", "r3", "v1", "v2", "v3", "q0", "q1", "q2", "q3",
-                                           "w1", "w2", "w3"))
+PLANT_STATE = tuple(
+    f"plant.{v}" for v in ("r1", "r2", "r3", "v1", "v2", "v3", "q0", "q1", "q2", "q3", "w1", "w2", "w3")
+)
 NANOSECONDS = 1_000_000_000
 
 
@@ -36,7 +38,7 @@ class InProcessRig:
         self.columns = [f"{c.name}.{p.name}" for c in self.parts for p in c.outputs]
         index = {column: i for i, column in enumerate(self.columns)}
         source = {(b, y): index[f"{a}.{x}"] for a, x, b, y in CONNECTIONS}
-        self.steps = []                 # per part: (model, decimation, period, sampled, inputs, outputs slice)
+        self.steps = []  # per part: (model, decimation, period, sampled, inputs, outputs slice)
         first = 0
         for c in self.parts:
             inputs = [(source.get((c.name, p.name)), p.start) for p in c.inputs]
@@ -74,7 +76,8 @@ class InProcessRig:
         return np.array(rows)
 
 
-def fly_in_process(parameters: dict, stop_time: float, publish_at_step_end: bool = False,
-                   columns=PLANT_STATE) -> np.ndarray:
+def fly_in_process(
+    parameters: dict, stop_time: float, publish_at_step_end: bool = False, columns=PLANT_STATE
+) -> np.ndarray:
     """Fly one parameter set for stop_time seconds; the chosen columns before each tick and at the end."""
     return InProcessRig(parameters, publish_at_step_end).fly(stop_time, columns)

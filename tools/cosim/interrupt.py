@@ -5,12 +5,13 @@ happens to be, often inside an FMU's own Python code (which pythonfmu reports as
 doStep) or inside matplotlib. Instead the signal is noted, every host's loop looks at
 `request.signal` once per tick, and the run ends as `interrupted`, its results written.
 """
+
 import signal
 import threading
 from contextlib import contextmanager
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
-EXIT_CODES = {s.name: 128 + s for s in SIGNALS}     # SIGINT 130, SIGTERM 143, as a shell reports them
+EXIT_CODES = {s.name: 128 + s for s in SIGNALS}  # SIGINT 130, SIGTERM 143, as a shell reports them
 
 
 class StopRequest:

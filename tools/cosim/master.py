@@ -15,6 +15,7 @@ mocap's own frame latency.
 Per step each FMU costs at most one fmi2SetReal (skipped when its inputs did not change),
 one fmi2DoStep and one fmi2GetReal, through ctypes arrays built once.
 """
+
 import math
 import operator
 import time
@@ -47,8 +48,8 @@ from fwmav.tools.ssp import SspError
 from fwmav.tools.ssp.archive import extract_fmu
 
 NANOSECONDS = 1_000_000_000
-MIN_BASE_STEP_NS = 1_000            # 1 us: a finer base step is a typo or a step size that is not a multiple
-MAX_SCHEDULE = 100_000              # base ticks after which the components' steps repeat
+MIN_BASE_STEP_NS = 1_000  # 1 us: a finer base step is a typo or a step size that is not a multiple
+MAX_SCHEDULE = 100_000  # base ticks after which the components' steps repeat
 
 
 class MasterError(Exception):
@@ -58,8 +59,9 @@ class MasterError(Exception):
 @dataclass(frozen=True)
 class Schedule:
     """The base step and how many base ticks each component's step spans."""
+
     base_ns: int
-    decimations: dict           # {component: base ticks per step}
+    decimations: dict  # {component: base ticks per step}
 
     @property
     def base(self):
@@ -93,13 +95,17 @@ def schedule(system, base_step=None):
             raise MasterError(f"base step {base_step!r} s: must be at least {MIN_BASE_STEP_NS / NANOSECONDS:g} s")
     for name, step in steps.items():
         if step % base:
-            raise MasterError(f"component {name}: step size {step / NANOSECONDS!r} s is not a multiple "
-                              f"of the base step {base / NANOSECONDS!r} s")
+            raise MasterError(
+                f"component {name}: step size {step / NANOSECONDS!r} s is not a multiple "
+                f"of the base step {base / NANOSECONDS!r} s"
+            )
     decimations = {name: step // base for name, step in steps.items()}
     if math.lcm(*decimations.values()) > MAX_SCHEDULE:
-        raise MasterError(f"the step sizes ({', '.join(f'{n} {v / NANOSECONDS!r} s' for n, v in steps.items())}) "
-                          f"repeat only every {math.lcm(*decimations.values())} base steps of {base / NANOSECONDS:g} s "
-                          f"(at most {MAX_SCHEDULE})")
+        raise MasterError(
+            f"the step sizes ({', '.join(f'{n} {v / NANOSECONDS!r} s' for n, v in steps.items())}) "
+            f"repeat only every {math.lcm(*decimations.values())} base steps of {base / NANOSECONDS:g} s "
+            f"(at most {MAX_SCHEDULE})"
+        )
     return Schedule(base, decimations)
 
 
@@ -113,6 +119,7 @@ class FmuLog:
     the proxy pointing at a freed callback, and the next fmpy user in the process (fmpy's
     simulate_fmu, for one) would crash.
     """
+
     collecting = None
 
     def __init__(self):
@@ -142,17 +149,20 @@ class _Fmu:
         label = spec.fmu_label or str(spec.fmu)
         try:
             unzipped = str(extract_fmu(spec.fmu, unzipdir, label))
-            self.description = read_model_description(unzipped)     # from the folder: its size was checked
+            self.description = read_model_description(unzipped)  # from the folder: its size was checked
         except SspError as error:
             raise MasterError(f"component {spec.name}: {error}") from None
         except Exception as error:
             raise MasterError(f"component {spec.name}: cannot read FMU {label}: {error}") from None
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.outputs = [v for v in self.description.modelVariables if v.causality == "output" and v.type == "Real"]
-        self.slave = FMU2Slave(guid=self.description.guid, unzipDirectory=unzipped,
-                               modelIdentifier=self.description.coSimulation.modelIdentifier,
-                               instanceName=spec.name)
-        self.slave.instantiate(callbacks=logger.callbacks, loggingOn=True)    # else pythonfmu drops the messages
+        self.slave = FMU2Slave(
+            guid=self.description.guid,
+            unzipDirectory=unzipped,
+            modelIdentifier=self.description.coSimulation.modelIdentifier,
+            instanceName=spec.name,
+        )
+        self.slave.instantiate(callbacks=logger.callbacks, loggingOn=True)  # else pythonfmu drops the messages
         self.instantiated, self.initialized = True, False
 
     def variable(self, name, where):
@@ -164,8 +174,10 @@ class _Fmu:
         v = self.variable(name, where)
         if v.causality != "parameter" or v.variability == "constant":
             what = "constant" if v.variability == "constant" else v.causality
-            raise MasterError(f"{where}: {self.name}.{name} is {'an' if what[0] in 'aeiou' else 'a'} {what}, "
-                              f"not a parameter: it cannot be set")
+            raise MasterError(
+                f"{where}: {self.name}.{name} is {'an' if what[0] in 'aeiou' else 'a'} {what}, "
+                f"not a parameter: it cannot be set"
+            )
         try:
             if not math.isfinite(float(value)):
                 raise MasterError(f"{where}: {self.name}.{name} = {value!r} is not a finite number")
@@ -173,8 +185,10 @@ class _Fmu:
                 self.slave.setReal([v.valueReference], [float(value)])
             elif v.type == "Integer":
                 if float(value) != int(float(value)) or not FMI_INTEGER_MIN <= int(float(value)) <= FMI_INTEGER_MAX:
-                    raise MasterError(f"{where}: {self.name}.{name} is an Integer "
-                                      f"({FMI_INTEGER_MIN} to {FMI_INTEGER_MAX}), got {value!r}")
+                    raise MasterError(
+                        f"{where}: {self.name}.{name} is an Integer "
+                        f"({FMI_INTEGER_MIN} to {FMI_INTEGER_MAX}), got {value!r}"
+                    )
                 self.slave.setInteger([v.valueReference], [int(float(value))])
             elif v.type == "Boolean":
                 self.slave.setBoolean([v.valueReference], [bool(value)])
@@ -190,8 +204,13 @@ class _Fmu:
         self.n_in = n_in
         self.step_size = self.decimation * base
         # gather(bus) -> the input values as a tuple, in C
-        self.gather = (operator.itemgetter(*self.inputs) if n_in > 1 else
-                       (lambda bus: (bus[self.inputs[0]],)) if n_in else (lambda bus: ()))
+        self.gather = (
+            operator.itemgetter(*self.inputs)
+            if n_in > 1
+            else (lambda bus: (bus[self.inputs[0]],))
+            if n_in
+            else (lambda bus: ())
+        )
         self.in_vr = (c_uint * n_in)(*[self.variables[name].valueReference for name in self.input_names])
         self.in_values = (c_double * n_in)()
         self.out_vr = (c_uint * n_out)(*[v.valueReference for v in self.outputs])
@@ -241,7 +260,7 @@ class Master:
         logger = FmuLog()
         fmus = []
         try:
-            for index, spec in enumerate(self.system.components):    # never a path made of a name
+            for index, spec in enumerate(self.system.components):  # never a path made of a name
                 fmus.append(_Fmu(spec, Path(self.workdir) / f"fmu{index}", logger, self.decimations[spec.name]))
             by_name = {f.name: f for f in fmus}
             columns, bus_index = self._wire(by_name)
@@ -289,8 +308,7 @@ class Master:
         for name in self.overrides:
             component = name.split(".", 1)[0]
             if component not in by_name or "." not in name:
-                raise MasterError(f"--set {name}: no component {component!r} "
-                                  f"(components: {', '.join(by_name)})")
+                raise MasterError(f"--set {name}: no component {component!r} (components: {', '.join(by_name)})")
         for fmu in fmus:
             fmu.slave.setupExperiment(startTime=0.0)
             for name, (_, value) in fmu.spec.parameters.items():
@@ -305,7 +323,7 @@ class Master:
             except FMICallException:
                 raise MasterError(f"{fmu.name}: initialisation failed: {logger.last(fmu.name)}") from None
             fmu.initialized = True
-            if logger.errors(fmu.name):         # our FMUs refuse initialisation by logging an error
+            if logger.errors(fmu.name):  # our FMUs refuse initialisation by logging an error
                 raise MasterError(logger.errors(fmu.name)[0])
 
     def _loop(self, fmus, bus_index, n_ticks, logger, recorder, progress, stop_request):
@@ -385,7 +403,7 @@ addLoggerProxy(byref(_CALLBACKS))
 
 def _read_outputs(fmu, bus):
     fmu.get_real(fmu.component, fmu.out_vr, len(fmu.out_vr), fmu.out_values)
-    bus[fmu.out_start:fmu.out_stop] = fmu.out_values[:]      # [:] converts in C, 5x faster
+    bus[fmu.out_start : fmu.out_stop] = fmu.out_values[:]  # [:] converts in C, 5x faster
 
 
 def _no_common_base(steps, gcd):
@@ -393,11 +411,15 @@ def _no_common_base(steps, gcd):
     for name, step in steps.items():
         others = math.gcd(*(v for n, v in steps.items() if n != name)) if len(steps) > 1 else 0
         if others >= MIN_BASE_STEP_NS:
-            return (f"component {name}: step size {step / NANOSECONDS!r} s is not a whole multiple of "
-                    f"the base step {others / NANOSECONDS!r} s of the others")
+            return (
+                f"component {name}: step size {step / NANOSECONDS!r} s is not a whole multiple of "
+                f"the base step {others / NANOSECONDS!r} s of the others"
+            )
     listed = ", ".join(f"{n} {v / NANOSECONDS!r} s" for n, v in steps.items())
-    return (f"the step sizes ({listed}) have no common base step of at least {MIN_BASE_STEP_NS / NANOSECONDS:g} s "
-            f"(their greatest common divisor is {gcd / NANOSECONDS:g} s)")
+    return (
+        f"the step sizes ({listed}) have no common base step of at least {MIN_BASE_STEP_NS / NANOSECONDS:g} s "
+        f"(their greatest common divisor is {gcd / NANOSECONDS:g} s)"
+    )
 
 
 def step_sizes_ns(system):

@@ -7,6 +7,7 @@ observers (tools.metrics keeps the paper's figures exactly, over every row); and
 memory for the figures, every row up to `keep_rows`, then every second row, every fourth, ...,
 so memory stays bounded for any stop time.
 """
+
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,23 +17,23 @@ STATUS_COMPLETED = "completed"
 STATUS_SAFETY_CUTOFF = "safety_cutoff"
 STATUS_ERROR = "error"
 STATUS_INTERRUPTED = "interrupted"
-STATUS_RUNNING = "running"          # in summary.json while the run goes on; left there if it was killed
+STATUS_RUNNING = "running"  # in summary.json while the run goes on; left there if it was killed
 
-BLOCK_ROWS = 2000                   # rows per flushed block: 1 s of flight at 2 kHz
-KEEP_ROWS = 20_000                  # rows kept in memory at full resolution (10 s at 2 kHz, ~8 MB), for the figures
+BLOCK_ROWS = 2000  # rows per flushed block: 1 s of flight at 2 kHz
+KEEP_ROWS = 20_000  # rows kept in memory at full resolution (10 s at 2 kHz, ~8 MB), for the figures
 
 
 @dataclass
 class Result:
-    status: str                 # one of the STATUS_* above
-    end_time: float             # s, the last recorded instant
+    status: str  # one of the STATUS_* above
+    end_time: float  # s, the last recorded instant
     reason: str
-    columns: list               # "time", then "component.variable"
-    data: np.ndarray            # the recorded rows; every `stride`-th one of them past KEEP_ROWS
-    wall_time: float            # s
-    rows: int = 0               # rows recorded (in result.csv)
-    stride: int = 1             # data holds rows 0, stride, 2 stride, ... of result.csv
-    last: np.ndarray = None     # the last recorded row
+    columns: list  # "time", then "component.variable"
+    data: np.ndarray  # the recorded rows; every `stride`-th one of them past KEEP_ROWS
+    wall_time: float  # s
+    rows: int = 0  # rows recorded (in result.csv)
+    stride: int = 1  # data holds rows 0, stride, 2 stride, ... of result.csv
+    last: np.ndarray = None  # the last recorded row
 
 
 class Recorder:
@@ -76,8 +77,8 @@ class Recorder:
         self.last = block[-1]
 
     def _keep(self, block):
-        kept = block[(-self.count) % self.stride::self.stride]
-        self.kept.append(kept if self.stride == 1 else kept.copy())    # a view would hold the whole block
+        kept = block[(-self.count) % self.stride :: self.stride]
+        self.kept.append(kept if self.stride == 1 else kept.copy())  # a view would hold the whole block
         self.kept_rows += len(kept)
         if self.keep_rows is not None and self.kept_rows > self.keep_rows:
             merged = np.concatenate(self.kept)[::2].copy()

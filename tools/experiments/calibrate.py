@@ -11,6 +11,7 @@ the actuation's M_nom in an .ssv file, is what the flapping scenarios fly with.
 Only a robot with flapping wings (`Robot.has_wings`) can be calibrated: one without them has
 nothing to measure, and is refused with a ValueError that names it.
 """
+
 from dataclasses import dataclass
 from math import ceil
 from pathlib import Path
@@ -28,10 +29,10 @@ from fwmav.tools.ssp.write import write_parameter_set
 
 CALIBRATION_FOLDER = ROOT / "ssp" / "calibration"
 AXES = ("f", "tau1", "tau2", "tau3")
-LEVELS = 9                  # commands per sweep
-THRUST_RANGE = (0.5, 1.5)   # the thrust sweep, in weights: what a flight asks for (the torques sweep their full range)
-SETTLE_BEATS = 10           # wingbeats before averaging: the stroke transient decays as exp(-zeta w_r t)
-AVERAGE_BEATS = 10          # wingbeats averaged per command
+LEVELS = 9  # commands per sweep
+THRUST_RANGE = (0.5, 1.5)  # the thrust sweep, in weights: what a flight asks for (the torques sweep their full range)
+SETTLE_BEATS = 10  # wingbeats before averaging: the stroke transient decays as exp(-zeta w_r t)
+AVERAGE_BEATS = 10  # wingbeats averaged per command
 
 
 def mean_body_wrench(parameters, a, settle=SETTLE_BEATS, beats=AVERAGE_BEATS):
@@ -46,7 +47,7 @@ def mean_body_wrench(parameters, a, settle=SETTLE_BEATS, beats=AVERAGE_BEATS):
     for tick in range((settle + beats) * ticks_per_beat):
         u = actuation.voltages(a, tick * h)[0]
         w = np.array(wings.advance(u, h, n))
-        if tick >= settle * ticks_per_beat:         # Simpson's rule over each internal step
+        if tick >= settle * ticks_per_beat:  # Simpson's rule over each internal step
             total += (w[0:-1:2].sum(0) + 4 * w[1::2].sum(0) + w[2::2].sum(0)) / (6 * n)
     return total / (beats * ticks_per_beat)
 
@@ -78,10 +79,10 @@ def sweeps(actuation, m):
 @dataclass
 class Calibration:
     robot: str
-    nominal: np.ndarray           # M_nom, 4 x 4
-    fitted: np.ndarray            # M fitted to the sweeps, 4 x 4
-    commands: dict                # {axis: array (LEVELS, 4)}
-    wrenches: dict                # {axis: array (LEVELS, 4)} measured
+    nominal: np.ndarray  # M_nom, 4 x 4
+    fitted: np.ndarray  # M fitted to the sweeps, 4 x 4
+    commands: dict  # {axis: array (LEVELS, 4)}
+    wrenches: dict  # {axis: array (LEVELS, 4)} measured
 
     @property
     def gain(self):
@@ -99,27 +100,39 @@ class Calibration:
         return result
 
     def report(self):
-        lines = [f"{self.robot}: wingbeat-averaged wrench with the body held fixed, {LEVELS} commands "
-                 f"per axis, {AVERAGE_BEATS} wingbeats each"]
+        lines = [
+            f"{self.robot}: wingbeat-averaged wrench with the body held fixed, {LEVELS} commands "
+            f"per axis, {AVERAGE_BEATS} wingbeats each"
+        ]
         lines.append("wrench given per wrench asked (M_fit M_nom^-1; 1 on the diagonal if the nominal map were right):")
         for name, row in zip(AXES, self.gain):
             lines.append(f"  {name:<5}" + "".join(f"{x:10.3f}" for x in row))
-        lines.append("nonlinearity (largest departure from the fitted line / swept range): " +
-                     ", ".join(f"{axis} {100 * x:.1f} %" for axis, x in self.nonlinearity().items()))
-        lines.append("swept ranges: " + ", ".join(
-            f"{axis} {np.min(self.wrenches[axis][:, j]):.3g}..{np.max(self.wrenches[axis][:, j]):.3g}"
-            for j, axis in enumerate(AXES)) + " (N, N m)")
+        lines.append(
+            "nonlinearity (largest departure from the fitted line / swept range): "
+            + ", ".join(f"{axis} {100 * x:.1f} %" for axis, x in self.nonlinearity().items())
+        )
+        lines.append(
+            "swept ranges: "
+            + ", ".join(
+                f"{axis} {np.min(self.wrenches[axis][:, j]):.3g}..{np.max(self.wrenches[axis][:, j]):.3g}"
+                for j, axis in enumerate(AXES)
+            )
+            + " (N, N m)"
+        )
         lines.extend(self._coefficients())
         return "\n".join(lines)
 
     def _coefficients(self):
         """The paper's coefficients: EQ04's k (RoboBee) or EQ05's k_f, k_s and lever arms (Bee+)."""
+
         def pair(name, nominal, fitted, unit):
             return f"  {name:<8} nominal {nominal:10.4g}  fitted {fitted:10.4g} {unit}  ({fitted / nominal:6.3f} x)"
+
         N, F = self.nominal, self.fitted
-        if N[1, 0] == 0.0 and N[0, 1] == 0.0:           # EQ04: a diagonal map
+        if N[1, 0] == 0.0 and N[0, 1] == 0.0:  # EQ04: a diagonal map
             names = (("k_amp", "N/rad"), ("k_roll", "N m/rad"), ("k_pitch", "N m/rad"), ("k_yaw", "N m"))
             return ["EQ04 coefficients:"] + [pair(n, N[i, i], F[i, i], u) for i, (n, u) in enumerate(names)]
+
         def k(M, row):
             return np.mean(np.abs(M[row]))
 
@@ -133,8 +146,10 @@ class Calibration:
 def calibrate(robot, parameters):
     """Sweep, measure and fit one robot's parameter set {component: {parameter: value}}."""
     if not has_wings(parameters):
-        raise ValueError(f"{robot}: the parameter set has no flapping wings (every wing's stroke gain is 0), "
-                         f"so there is nothing to calibrate")
+        raise ValueError(
+            f"{robot}: the parameter set has no flapping wings (every wing's stroke gain is 0), "
+            f"so there is nothing to calibrate"
+        )
     actuation = Actuation(parameters["actuation"])
     commands = {axis: np.array(sweep) for axis, sweep in sweeps(actuation, parameters["plant"]["m"]).items()}
     wrenches = {axis: np.array([mean_wrench(parameters, a) for a in sweep]) for axis, sweep in commands.items()}
@@ -166,8 +181,10 @@ def main(robot, out, overrides=None):
     if robot not in ROBOTS:
         raise ValueError(f"unknown robot {robot!r} (robots: {', '.join(ROBOTS)})")
     if not ROBOTS[robot].has_wings:
-        raise ValueError(f"robot {robot!r} has no flapping wings: nothing to calibrate (robots with wings: "
-                         f"{', '.join(winged_robots()) or 'none'})")
+        raise ValueError(
+            f"robot {robot!r} has no flapping wings: nothing to calibrate (robots with wings: "
+            f"{', '.join(winged_robots()) or 'none'})"
+        )
     parameters = with_flapping_wings(ROBOTS[robot].parameters())
     for key, value in (overrides or {}).items():
         component, _, name = key.partition(".")
@@ -180,6 +197,8 @@ def main(robot, out, overrides=None):
     write_calibration(out / "actuation.ssv", calibration)
     (out / "report.txt").write_text(calibration.report() + "\n")
     print(calibration.report())
-    print(f"fitted map in {out}/actuation.ssv (the actuation's M_nom); the committed ones are "
-          f"{CALIBRATION_FOLDER.relative_to(ROOT)}/, regenerated by python -m fwmav.tools.ssp.generate")
+    print(
+        f"fitted map in {out}/actuation.ssv (the actuation's M_nom); the committed ones are "
+        f"{CALIBRATION_FOLDER.relative_to(ROOT)}/, regenerated by python -m fwmav.tools.ssp.generate"
+    )
     return out

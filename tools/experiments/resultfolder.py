@@ -3,11 +3,13 @@
 A run into OUT writes into OUT.partial/ (its temporary files in OUT.partial/.work/), and only
 when it has ended, its files written, does OUT.partial/ take the place of OUT/. A run refused
 before time 0 removes its OUT.partial/ and leaves OUT/ as it was. One run at a time holds the
-lock file `.OUT.lock` beside them while it runs (flock: the kernel releases it when the process
-dies, so a killed run leaves no stale lock, only the empty file). A killed run leaves OUT.partial/ with a valid result.csv up to its last
-flushed block and a summary.json that says it did not finish; the next run moves it aside to
-OUT.unfinished-<time>/ instead of deleting it.
+lock file `.OUT.lock` beside them while it runs, and removes it at the end (flock: the kernel
+releases it when the process dies, so a killed run leaves no stale lock, at most the file). A
+killed run leaves OUT.partial/ with a valid result.csv up to its last flushed block and a
+summary.json that says it did not finish; the next run moves it aside to OUT.unfinished-<time>/
+instead of deleting it.
 """
+
 import fcntl
 import os
 import shutil
@@ -27,7 +29,7 @@ class ResultFolder:
     def __init__(self, out: Path, outputs: tuple):
         self.out, self.outputs = Path(out), set(outputs)
         self.path = self.out.with_name(self.out.name + ".partial")
-        self.work = (self.path / ".work").absolute()      # fmpy makes file URIs of the paths in it
+        self.work = (self.path / ".work").absolute()  # fmpy makes file URIs of the paths in it
         self.lock_path = self.out.with_name(f".{self.out.name}.lock")
         self.lock = None
 
@@ -37,14 +39,16 @@ class ResultFolder:
         if self.out.is_dir():
             foreign = sorted(p.name for p in self.out.iterdir() if p.name not in self.outputs)
             if foreign:
-                raise FolderError(f"{self.out}: holds {foreign[0]!r}, which is not a result of fwmav run; "
-                                  f"give another --out (a run replaces its folder whole)")
+                raise FolderError(
+                    f"{self.out}: holds {foreign[0]!r}, which is not a result of fwmav run; "
+                    f"give another --out (a run replaces its folder whole)"
+                )
         try:
             self.out.parent.mkdir(parents=True, exist_ok=True)
             self._lock()
         except OSError as error:
             raise FolderError(f"{self.out}: cannot write there ({error.strerror})") from None
-        if self.path.exists():                      # left by a run that was killed: keep it, aside
+        if self.path.exists():  # left by a run that was killed: keep it, aside
             aside = self.out.with_name(f"{self.out.name}.unfinished-{time.strftime('%Y%m%d-%H%M%S')}")
             self.path.rename(aside)
             print(f"fwmav: {self.path} was left by a run that did not finish; moved to {aside}", file=sys.stderr)
@@ -69,7 +73,7 @@ class ResultFolder:
         shutil.rmtree(self.path, ignore_errors=True)
 
     def __exit__(self, kind, error, trace):
-        if self.path.exists():                      # not committed: a crash; keep what it wrote
+        if self.path.exists():  # not committed: a crash; keep what it wrote
             shutil.rmtree(self.work, ignore_errors=True)
         self._release()
         return False
@@ -86,8 +90,9 @@ class ResultFolder:
                 lock.seek(0)
                 owner = lock.read().strip() or "?"
                 lock.close()
-                raise FolderError(f"{self.out}: another run (pid {owner}) is writing it; wait for it to end "
-                                  f"or give another --out") from None
+                raise FolderError(
+                    f"{self.out}: another run (pid {owner}) is writing it; wait for it to end or give another --out"
+                ) from None
             try:
                 if os.stat(self.lock_path).st_ino == os.fstat(lock.fileno()).st_ino:
                     break
@@ -102,5 +107,5 @@ class ResultFolder:
     def _release(self):
         if self.lock is not None:
             self.lock_path.unlink(missing_ok=True)  # while still holding it; see _lock
-            self.lock.close()                       # closing the file releases the flock
+            self.lock.close()  # closing the file releases the flock
             self.lock = None

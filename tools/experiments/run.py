@@ -5,6 +5,7 @@ when it has ended (tools.resultfolder); result.csv is written as the flight goes
 (tools.recording); Ctrl-C and SIGTERM end the flight at the next tick as `interrupted`, with
 every file written (tools.interrupt). Every number is checked where it enters, before time 0.
 """
+
 import json
 import math
 import sys
@@ -44,8 +45,14 @@ def build_all(out):
     out = Path(out)
     fmus = build_fmus(out)
     for scenario in SCENARIOS.values():
-        pack_archive(out / "ssp" / f"{scenario.name}.ssp", ROOT / "ssp", out / "fmus", scenario.name,
-                     scenario.parameters(), scenario.stop_time)
+        pack_archive(
+            out / "ssp" / f"{scenario.name}.ssp",
+            ROOT / "ssp",
+            out / "fmus",
+            scenario.name,
+            scenario.parameters(),
+            scenario.stop_time,
+        )
     return fmus
 
 
@@ -95,13 +102,23 @@ def exit_code(summary):
     return EXIT_CODES[summary["status"]]
 
 
-def run(target, out=None, stop_time=None, overrides=None, build_dir="build", base_step=None,
-        record_every=1, progress=False, host="fmpy"):
+def run(
+    target,
+    out=None,
+    stop_time=None,
+    overrides=None,
+    build_dir="build",
+    base_step=None,
+    record_every=1,
+    progress=False,
+    host="fmpy",
+):
     """Run a scenario or an .ssp in a host; write the result folder; return (summary dict, out folder).
 
     Raises RunError, SspError, MasterError or FolderError, naming what is wrong, for a run that
     cannot start; the result folder is then untouched."""
     from fwmav.tools.cosim import hosts
+
     if host not in hosts.HOSTS:
         raise RunError(f"unknown host {host!r} (hosts: {', '.join(hosts.HOSTS)})")
     if host != "fmpy" and (base_step is not None or record_every != 1):
@@ -117,9 +134,15 @@ def run(target, out=None, stop_time=None, overrides=None, build_dir="build", bas
     archive, scenario = resolve(target, build_dir)
     name = scenario.name if scenario else archive.stem
     out = Path(out) if out else Path("results") / name
-    summary = {"scenario": name, "robot": scenario.robot if scenario else "unknown", "host": host,
-               "status": STATUS_RUNNING, "signal": None, "end_time": None,
-               "reason": "the run has not finished (if no fwmav process is writing this folder, it was killed)"}
+    summary = {
+        "scenario": name,
+        "robot": scenario.robot if scenario else "unknown",
+        "host": host,
+        "status": STATUS_RUNNING,
+        "signal": None,
+        "end_time": None,
+        "reason": "the run has not finished (if no fwmav process is writing this folder, it was killed)",
+    }
     with ResultFolder(out, OUTPUTS) as folder, stop_on_signals() as request:
         _write_json(folder.path / "summary.json", summary)
         try:
@@ -132,8 +155,14 @@ def run(target, out=None, stop_time=None, overrides=None, build_dir="build", bas
             recorder = Recorder(folder.path / "result.csv", [figures])
             bar = _progress_bar if progress else None
             if host == "fmpy":
-                master = Master(system, folder.work, overrides=overrides, base_step=base_step,
-                                record_every=record_every, stop_signals=STOP_SIGNALS)
+                master = Master(
+                    system,
+                    folder.work,
+                    overrides=overrides,
+                    base_step=base_step,
+                    record_every=record_every,
+                    stop_signals=STOP_SIGNALS,
+                )
                 result = master.run(stop, recorder, bar, request)
             else:
                 result = _run_elsewhere(host, archive, system, folder.work, stop, overrides, recorder, request, bar)
@@ -154,7 +183,8 @@ def run(target, out=None, stop_time=None, overrides=None, build_dir="build", bas
             summary["robot"] = _robot_of(system)
         _write_json(folder.path / "summary.json", summary)
         from fwmav.tools.analysis.figure import plot
-        with np.errstate(over="ignore", invalid="ignore"):      # a diverged flight is drawn as it is
+
+        with np.errstate(over="ignore", invalid="ignore"):  # a diverged flight is drawn as it is
             plot(result, summary, folder.path / "figure.png")
             plot_wingbeats(rows, result.columns, summary, wingbeat_hz, folder.path / "wingbeats.png")
         folder.commit()
@@ -165,10 +195,12 @@ def _run_elsewhere(host, archive, system, workdir, stop, overrides, recorder, re
     """ecos and libcosim read the archive themselves, so overrides go into a copy of it; the
     container takes them as start values."""
     from fwmav.tools.cosim import hosts
+
     if overrides and host != "container":
         archive = repack(archive, Path(workdir) / "with-overrides.ssp", overrides)
     if host == "container":
         from fwmav.tools.cosim.container import run_container
+
         return run_container(system, workdir, stop, STOP_SIGNALS, bar, overrides, recorder, request)
     run_host = hosts.run_ecos if host == "ecos" else hosts.run_libcosim
     return run_host(archive, system, stop, STOP_SIGNALS, bar, recorder, request)
@@ -186,11 +218,16 @@ def _check_parameters(archive, system, overrides):
         if name not in components[component].parameters:
             raise RunError(f"--set {key}: component {component} has no parameter {name!r} in its parameter set")
     for component in system.components:
-        if component.name not in REGISTRY:         # a part of someone else's archive: its FMU checks
+        if component.name not in REGISTRY:  # a part of someone else's archive: its FMU checks
             continue
         values = {**defaults(component.name), **{name: value for name, (_, value) in component.parameters.items()}}
-        values.update({key.split(".", 1)[1]: value for key, value in (overrides or {}).items()
-                       if key.split(".", 1)[0] == component.name})
+        values.update(
+            {
+                key.split(".", 1)[1]: value
+                for key, value in (overrides or {}).items()
+                if key.split(".", 1)[0] == component.name
+            }
+        )
         try:
             REGISTRY[component.name].build(values)
         except ValueError as error:

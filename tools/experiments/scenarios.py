@@ -12,6 +12,7 @@ archive `build/ssp/<name>.ssp`. The robot sets themselves (`robobee`, `beeplus`)
 sets too, with the default flight of `components.robots.FLIGHT`. A robot without flapping wings
 has no `-flapping` variant: it flies only the stroke-averaged map (wing model 0).
 """
+
 from dataclasses import dataclass, field
 
 from fwmav.components.robots import ROBOTS, with_flapping_wings
@@ -23,9 +24,9 @@ class Scenario:
     name: str
     robot: str
     summary: str
-    stop_time: float                                    # s
-    overrides: dict = field(default_factory=dict)       # {component: {parameter: value}}
-    flapping: bool = False                              # level 1, with the map of ssp/calibration/<robot>.ssv
+    stop_time: float  # s
+    overrides: dict = field(default_factory=dict)  # {component: {parameter: value}}
+    flapping: bool = False  # level 1, with the map of ssp/calibration/<robot>.ssv
 
     def parameters(self):
         """The complete parameter set {component: {parameter: value}}."""
@@ -50,11 +51,17 @@ def flapping(scenario):
     """The same flight with the flapping-resolved wings and the calibrated map (ValueError for a
     robot without flapping wings)."""
     if not ROBOTS[scenario.robot].has_wings:
-        raise ValueError(f"scenario {scenario.name!r}: robot {scenario.robot!r} has no flapping wings, "
-                         f"so no flapping variant")
-    return Scenario(f"{scenario.name}-flapping", scenario.robot,
-                    f"{scenario.summary.split(':')[0]} with flapping wings (level 1) and the calibrated map",
-                    scenario.stop_time, scenario.overrides, flapping=True)
+        raise ValueError(
+            f"scenario {scenario.name!r}: robot {scenario.robot!r} has no flapping wings, so no flapping variant"
+        )
+    return Scenario(
+        f"{scenario.name}-flapping",
+        scenario.robot,
+        f"{scenario.summary.split(':')[0]} with flapping wings (level 1) and the calibrated map",
+        scenario.stop_time,
+        scenario.overrides,
+        flapping=True,
+    )
 
 
 def flapping_variants(scenarios):
@@ -65,24 +72,40 @@ def flapping_variants(scenarios):
 # A 10-s Bee+ flight: take off at 0.5 s, climb 1.5 s to 10 cm, land from 8 s.
 _BEEPLUS_FLIGHT = {"t_takeoff": 0.5, "t_climb": 1.5, "t_land": 8.0, "t_descent": 1.5, "t_off": 9.8}
 
-SCENARIOS = {s.name: s for s in (
-    Scenario("robobee-hover", "robobee",
-             "RoboBee (Fig. 4): take off, hover 10 cm up with position and attitude control, land; 20 s",
-             20.0),
-    Scenario("beeplus-altitude", "beeplus",
-             "Bee+ (Fig. 6): altitude and attitude control only, drifts until the safety box cuts the power",
-             10.0,
-             {"plant": {"tau_offset1": 2e-8, "tau_offset2": -2e-8},     # fabrication asymmetry, estimate
-              "controller": {**_BEEPLUS_FLIGHT, "lateral_control": 0, "box1": 0.05, "box2": 0.05}}),
-    Scenario("beeplus-hover", "beeplus",
-             "Bee+ (Fig. 7): full position control, take off, hover 10 cm up, land; 10 s",
-             10.0,
-             {"controller": dict(_BEEPLUS_FLIGHT)}),
-)}
+SCENARIOS = {
+    s.name: s
+    for s in (
+        Scenario(
+            "robobee-hover",
+            "robobee",
+            "RoboBee (Fig. 4): take off, hover 10 cm up with position and attitude control, land; 20 s",
+            20.0,
+        ),
+        Scenario(
+            "beeplus-altitude",
+            "beeplus",
+            "Bee+ (Fig. 6): altitude and attitude control only, drifts until the safety box cuts the power",
+            10.0,
+            {
+                "plant": {"tau_offset1": 2e-8, "tau_offset2": -2e-8},  # fabrication asymmetry, estimate
+                "controller": {**_BEEPLUS_FLIGHT, "lateral_control": 0, "box1": 0.05, "box2": 0.05},
+            },
+        ),
+        Scenario(
+            "beeplus-hover",
+            "beeplus",
+            "Bee+ (Fig. 7): full position control, take off, hover 10 cm up, land; 10 s",
+            10.0,
+            {"controller": dict(_BEEPLUS_FLIGHT)},
+        ),
+    )
+}
 SCENARIOS.update({f.name: f for f in flapping_variants(list(SCENARIOS.values()))})
 
 
 def parameter_sets():
     """The parameter sets written to ssp/: each robot with its default flight, and each scenario."""
-    return {**{name: robot.parameters() for name, robot in ROBOTS.items()},
-            **{name: s.parameters() for name, s in SCENARIOS.items()}}
+    return {
+        **{name: robot.parameters() for name, robot in ROBOTS.items()},
+        **{name: s.parameters() for name, s in SCENARIOS.items()},
+    }

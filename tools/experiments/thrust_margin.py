@@ -12,6 +12,7 @@ much of its airborne time the actuation was saturated, and how it ended (a fall,
 or a robot that never rose from the table, are reported as such: tools/run.py); table.csv,
 summary.json and figure.png go to the result folder.
 """
+
 import csv
 import json
 from math import sqrt
@@ -24,7 +25,7 @@ from fwmav.components.plant import G
 from fwmav.tools.experiments.run import run
 from fwmav.tools.experiments.scenarios import SCENARIOS
 
-MARGINS = (1.02, 1.03, 1.04, 1.05, 1.1, 1.2, 1.3, 1.5, 2.0)     # maximum lift / weight
+MARGINS = (1.02, 1.03, 1.04, 1.05, 1.1, 1.2, 1.3, 1.5, 2.0)  # maximum lift / weight
 SCENARIO = "beeplus-hover"
 MODES = {SATURATE_CLIP: "clip", SATURATE_KEEP_TORQUE: "keep torque"}
 
@@ -46,19 +47,33 @@ def experiment(out, margins=MARGINS, build_dir="build", flapping=False):
     scenario = f"{SCENARIO}-flapping" if flapping else SCENARIO
     rows = []
     for mode, margin in ((mode, margin) for mode in MODES for margin in margins):
-        summary, _ = run(scenario, out=out / f"{MODES[mode].replace(' ', '-')}-{margin:g}", build_dir=build_dir,
-                         overrides={**overrides_for(margin, flapping), "actuation.saturation_mode": mode})
-        rows.append({"saturation": MODES[mode], "margin": margin, "status": summary["status"],
-                     "end_time_s": summary["end_time"],
-                     "airborne_time_s": summary["airborne_time_s"], "fell_at_s": summary["fell_at_s"],
-                     "saturated_fraction": summary["saturated_fraction"],
-                     "max_horizontal_error_m": summary["max_horizontal_error_m"],
-                     "max_altitude_error_m": summary["max_altitude_error_m"],
-                     "max_roll_deg": summary["max_roll_deg"], "max_pitch_deg": summary["max_pitch_deg"],
-                     "reason": summary["reason"]})
-        print(f"{MODES[mode]:<11} margin {margin:5.2f}: {summary['status']:<14} {summary['end_time']:6.3f} s, airborne "
-              f"{summary['airborne_time_s']:6.3f} s, saturated {_percent(summary['saturated_fraction'])}, "
-              f"horizontal error {_mm(summary['max_horizontal_error_m'])}; {summary['reason']}")
+        summary, _ = run(
+            scenario,
+            out=out / f"{MODES[mode].replace(' ', '-')}-{margin:g}",
+            build_dir=build_dir,
+            overrides={**overrides_for(margin, flapping), "actuation.saturation_mode": mode},
+        )
+        rows.append(
+            {
+                "saturation": MODES[mode],
+                "margin": margin,
+                "status": summary["status"],
+                "end_time_s": summary["end_time"],
+                "airborne_time_s": summary["airborne_time_s"],
+                "fell_at_s": summary["fell_at_s"],
+                "saturated_fraction": summary["saturated_fraction"],
+                "max_horizontal_error_m": summary["max_horizontal_error_m"],
+                "max_altitude_error_m": summary["max_altitude_error_m"],
+                "max_roll_deg": summary["max_roll_deg"],
+                "max_pitch_deg": summary["max_pitch_deg"],
+                "reason": summary["reason"],
+            }
+        )
+        print(
+            f"{MODES[mode]:<11} margin {margin:5.2f}: {summary['status']:<14} {summary['end_time']:6.3f} s, airborne "
+            f"{summary['airborne_time_s']:6.3f} s, saturated {_percent(summary['saturated_fraction'])}, "
+            f"horizontal error {_mm(summary['max_horizontal_error_m'])}; {summary['reason']}"
+        )
     with open(out / "table.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()
@@ -78,6 +93,7 @@ def _mm(x):
 
 def _plot(rows, scenario, path):
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

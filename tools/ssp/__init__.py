@@ -8,6 +8,7 @@ One `SystemStructure.ssd` serves every host (docs/ssp.md says why each choice is
   named relative to the component, its ParameterSet named after the set (ecos selects by that
   name; hosts that apply every binding get the same values because an archive binds one set).
 """
+
 from xml.etree import ElementTree as ET
 
 NS = {
@@ -18,6 +19,7 @@ NS = {
 }
 for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
+
 
 def q(prefix, tag):
     """The element or attribute name `tag` in the namespace of `prefix` (ElementTree's {uri}tag)."""
@@ -31,7 +33,6 @@ def ssv_path(parameter_set, component):
 
 VALUE_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
 VALUE_TAGS = {q("ssv", kind): kind for kind in VALUE_TYPES}
-
 
 
 class SspError(Exception):
@@ -57,5 +58,3 @@ def unsafe_path(path):
     if ".." in path.split("/"):
         return "has a '..' component"
     return None
-
-

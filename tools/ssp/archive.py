@@ -1,5 +1,6 @@
 """Zip archives (an .ssp, the FMUs inside it) as untrusted input: extracted and rewritten in
 streamed chunks within size limits, every member's path checked first (docs/ssp.md)."""
+
 import io
 import os
 import stat
@@ -10,12 +11,11 @@ from xml.etree import ElementTree as ET
 
 from . import NS, VALUE_TAGS, SspError, q, shown, unsafe_path
 
-MAX_MEMBERS = 10_000                # members of one zip (an .ssp, an FMU)
-MAX_MEMBER_BYTES = 1 << 30          # one member
-MAX_TOTAL_BYTES = 4 << 30           # all members of one zip together
-MAX_XML_BYTES = 16 << 20            # a member or file that is parsed: .ssd, .ssv, modelDescription.xml
-CHUNK_BYTES = 1 << 20               # what is read and written at a time
-
+MAX_MEMBERS = 10_000  # members of one zip (an .ssp, an FMU)
+MAX_MEMBER_BYTES = 1 << 30  # one member
+MAX_TOTAL_BYTES = 4 << 30  # all members of one zip together
+MAX_XML_BYTES = 16 << 20  # a member or file that is parsed: .ssd, .ssv, modelDescription.xml
+CHUNK_BYTES = 1 << 20  # what is read and written at a time
 
 
 def member_label(archive, folder):
@@ -29,6 +29,7 @@ def member_label(archive, folder):
             if candidate.is_relative_to(folder):
                 return f"{archive}: member {shown(candidate.relative_to(folder).as_posix())}"
         return str(path)
+
     return label
 
 
@@ -74,8 +75,9 @@ def _stream(z, info, sink, where, parsed, total):
             if size > limit:
                 raise SspError(f"{where}: member {shown(name)}: more than the limit of {limit} bytes")
             if total + size > MAX_TOTAL_BYTES:
-                raise SspError(f"{where}: more than the limit of {MAX_TOTAL_BYTES} bytes in all "
-                               f"(at member {shown(name)})")
+                raise SspError(
+                    f"{where}: more than the limit of {MAX_TOTAL_BYTES} bytes in all (at member {shown(name)})"
+                )
             sink.write(chunk)
     return total + size
 
@@ -98,7 +100,7 @@ def _extract(archive, folder, where, kind, parsed):
             total = 0
             for info in _members(z, where, parsed):
                 target = folder.joinpath(*PurePosixPath(info.filename).parts)
-                if not target.resolve().is_relative_to(folder):     # a symbolic link already there
+                if not target.resolve().is_relative_to(folder):  # a symbolic link already there
                     raise SspError(f"{where}: member {shown(info.filename)} would be extracted outside the folder")
                 try:
                     if info.is_dir():
@@ -177,8 +179,9 @@ def repack(archive, target, overrides=None, step_sizes=None):
             bound = {}
             for component in root.iter(q("ssd", "Component")):
                 name = component.get("name")
-                bound[name] = [b.get("source") for b in
-                               component.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS)]
+                bound[name] = [
+                    b.get("source") for b in component.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS)
+                ]
                 if name in step_sizes:
                     hint = component.find("ssd:Annotations/ssc:Annotation/osp:StepSizeHint", NS)
                     if hint is None:
@@ -193,29 +196,45 @@ def repack(archive, target, overrides=None, step_sizes=None):
                     raise SspError(f"--set {key}: no component {component!r} (components: {', '.join(bound)})")
                 for source in bound[component]:
                     if source is None or unsafe_path(source):
-                        raise SspError(f"{where}: member SystemStructure.ssd: component {component}: "
-                                       f"parameter binding {source!r} is not a relative path inside the archive")
+                        raise SspError(
+                            f"{where}: member SystemStructure.ssd: component {component}: "
+                            f"parameter binding {source!r} is not a relative path inside the archive"
+                        )
                     member = PurePosixPath(source).as_posix()
                     if member not in parsed:
                         parsed[member] = _read_xml_member(zin, infos, member, where)
-                    node = next((p for p in parsed[member].iterfind("ssv:Parameters/ssv:Parameter", NS)
-                                 if p.get("name") == parameter), None)
+                    node = next(
+                        (
+                            p
+                            for p in parsed[member].iterfind("ssv:Parameters/ssv:Parameter", NS)
+                            if p.get("name") == parameter
+                        ),
+                        None,
+                    )
                     typed = None if node is None else _typed_value(node)
                     if typed is not None:
                         kind = VALUE_TAGS[typed.tag]
-                        typed.set("value", str(int(value)) if kind == "Integer" else
-                                  ("true" if value else "false") if kind == "Boolean" else repr(float(value)))
+                        typed.set(
+                            "value",
+                            str(int(value))
+                            if kind == "Integer"
+                            else ("true" if value else "false")
+                            if kind == "Boolean"
+                            else repr(float(value)),
+                        )
                         changed.add(member)
                         break
                 else:
-                    raise SspError(f"--set {key}: component {component} has no parameter {parameter!r} "
-                                   f"in its parameter set")
+                    raise SspError(
+                        f"--set {key}: component {component} has no parameter {parameter!r} in its parameter set"
+                    )
             with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as zout:
                 total = 0
                 for info in members:
                     if info.filename in changed:
-                        zout.writestr(info.filename, ET.tostring(parsed[info.filename], encoding="UTF-8",
-                                                                 xml_declaration=True))
+                        zout.writestr(
+                            info.filename, ET.tostring(parsed[info.filename], encoding="UTF-8", xml_declaration=True)
+                        )
                         continue
                     copy = zipfile.ZipInfo(info.filename, date_time=info.date_time)
                     copy.compress_type, copy.external_attr = zipfile.ZIP_DEFLATED, info.external_attr

@@ -7,6 +7,7 @@ The committed files are what other FMI hosts read; this keeps them in step with
 `components/robots.py` and `tools/scenarios.py`. The calibrations come first: the flapping
 scenarios' parameter sets fly with them.
 """
+
 import argparse
 import filecmp
 import sys
@@ -33,12 +34,15 @@ def generate(folder, fmu_dir):
 
 def differences(folder_a, folder_b):
     """Relative paths of the .ssd/.ssv files that differ between two folders (or exist in one)."""
+
     def files(folder):
         return {p.relative_to(folder) for p in Path(folder).rglob("*.ss[dv]")}
 
     a, b = files(folder_a), files(folder_b)
-    return sorted(str(p) for p in (a ^ b) | {p for p in a & b
-                                               if not filecmp.cmp(Path(folder_a) / p, Path(folder_b) / p, shallow=False)})
+    return sorted(
+        str(p)
+        for p in (a ^ b) | {p for p in a & b if not filecmp.cmp(Path(folder_a) / p, Path(folder_b) / p, shallow=False)}
+    )
 
 
 def main(argv=None):

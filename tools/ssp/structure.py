@@ -1,4 +1,5 @@
 """Reading an .ssp: the system structure (.ssd) and the parameter sets (.ssv) it binds, checked."""
+
 import math
 import re
 from dataclasses import dataclass, field
@@ -8,7 +9,7 @@ from xml.etree import ElementTree as ET
 from . import NS, VALUE_TAGS, SspError, archive, q, shown, unsafe_path
 from .archive import extract_archive, member_label
 
-ARCHIVE_FOLDER = "archive"          # open_system extracts an .ssp into workdir/ARCHIVE_FOLDER
+ARCHIVE_FOLDER = "archive"  # open_system extracts an .ssp into workdir/ARCHIVE_FOLDER
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 _REAL = re.compile(r"[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)([eE][+-]?[0-9]+)?")
 _INTEGER = re.compile(r"[+-]?[0-9]+")
@@ -18,15 +19,15 @@ _INTEGER = re.compile(r"[+-]?[0-9]+")
 class ComponentSpec:
     name: str
     fmu: Path
-    step_size: float                                    # s
-    parameters: dict = field(default_factory=dict)      # {variable: (type, value)}
-    fmu_label: str = ""             # the FMU as messages name it: "x.ssp: member resources/P.fmu"
+    step_size: float  # s
+    parameters: dict = field(default_factory=dict)  # {variable: (type, value)}
+    fmu_label: str = ""  # the FMU as messages name it: "x.ssp: member resources/P.fmu"
 
 
 @dataclass
 class SystemSpec:
     components: list
-    connections: list                                   # [(from, variable, to, variable)]
+    connections: list  # [(from, variable, to, variable)]
     stop_time: float | None
     parameter_set: str | None
 
@@ -60,10 +61,10 @@ def _value(kind, text):
         return _real(text)
     if kind == "Integer":
         value = int(text) if _INTEGER.fullmatch(text.strip()) else None
-        return value if value is not None and -2**31 <= value < 2**31 else None
+        return value if value is not None and -(2**31) <= value < 2**31 else None
     if kind == "Boolean":
         return {"true": True, "1": True, "false": False, "0": False}.get(text.strip())
-    return text                                                         # String
+    return text  # String
 
 
 def _source(base, source, where, what):
@@ -109,8 +110,10 @@ def read_system(ssd_path, label=None):
         spec = ComponentSpec(name, fmu, step, fmu_label=label(fmu))
         for binding in node.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS):
             if binding.get("source") is None:
-                raise SspError(f"{where}: component {name}: a ParameterBinding without a source "
-                               f"(inline parameter values) is not supported")
+                raise SspError(
+                    f"{where}: component {name}: a ParameterBinding without a source "
+                    f"(inline parameter values) is not supported"
+                )
             ssv = _source(base, binding.get("source"), where, f"component {name}: parameter binding")
             set_name, values = read_parameter_set(ssv, label)
             sets.add(set_name)
@@ -138,8 +141,9 @@ def read_system(ssd_path, label=None):
         if experiment.get("stopTime") is not None:
             stop = _real(experiment.get("stopTime"))
             if stop is None or not stop > 0:
-                raise SspError(f"{where}: DefaultExperiment stopTime {experiment.get('stopTime')!r} "
-                               f"is not a finite number > 0")
+                raise SspError(
+                    f"{where}: DefaultExperiment stopTime {experiment.get('stopTime')!r} is not a finite number > 0"
+                )
     return SystemSpec(components, connections, stop, sets.pop() if len(sets) == 1 else None)
 
 
@@ -159,8 +163,10 @@ def read_parameter_set(path, label=None):
             raise SspError(f"{where}: parameter {shown(name)} is given twice")
         typed = [child for child in node if child.tag in VALUE_TAGS]
         if len(typed) != 1:
-            raise SspError(f"{where}: parameter {shown(name)}: {len(typed)} value elements, expected exactly one "
-                           f"of ssv:Real, ssv:Integer, ssv:Boolean, ssv:String")
+            raise SspError(
+                f"{where}: parameter {shown(name)}: {len(typed)} value elements, expected exactly one "
+                f"of ssv:Real, ssv:Integer, ssv:Boolean, ssv:String"
+            )
         kind, text = VALUE_TAGS[typed[0].tag], typed[0].get("value")
         if kind not in ("Real", "Integer", "Boolean", "String"):
             raise SspError(f"{where}: parameter {shown(name)}: ssv:{kind} values are not supported")
@@ -179,5 +185,3 @@ def open_system(path, workdir):
         folder = Path(workdir) / ARCHIVE_FOLDER
         return read_system(extract_archive(path, folder), member_label(path, folder))
     return read_system(path)
-
-

@@ -1,4 +1,5 @@
 """Writing the rig's SSP files: the system structure, the parameter sets, self-contained archives."""
+
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -31,8 +32,13 @@ def write_system_structure(path, connectors, parameter_set, step_sizes, stop_tim
     system = ET.SubElement(root, q("ssd", "System"), name="rig")
     elements = ET.SubElement(system, q("ssd", "Elements"))
     for name, spec in REGISTRY.items():
-        component = ET.SubElement(elements, q("ssd", "Component"), name=name,
-                                  type="application/x-fmu-sharedlibrary", source=f"resources/{spec.fmu}.fmu")
+        component = ET.SubElement(
+            elements,
+            q("ssd", "Component"),
+            name=name,
+            type="application/x-fmu-sharedlibrary",
+            source=f"resources/{spec.fmu}.fmu",
+        )
         nodes = ET.SubElement(component, q("ssd", "Connectors"))
         for variable, kind, unit in connectors[name]:
             connector = ET.SubElement(nodes, q("ssd", "Connector"), name=variable, kind=kind)
@@ -44,8 +50,9 @@ def write_system_structure(path, connectors, parameter_set, step_sizes, stop_tim
         ET.SubElement(annotation, q("osp", "StepSizeHint"), value=repr(step_sizes[name]))
     connections = ET.SubElement(system, q("ssd", "Connections"))
     for a, x, b, y in CONNECTIONS:
-        ET.SubElement(connections, q("ssd", "Connection"), startElement=a, startConnector=x,
-                      endElement=b, endConnector=y)
+        ET.SubElement(
+            connections, q("ssd", "Connection"), startElement=a, startConnector=x, endElement=b, endConnector=y
+        )
     units = ET.SubElement(root, q("ssd", "Units"))
     for unit in sorted({unit for c in connectors.values() for _, _, unit in c}):
         node = ET.SubElement(units, q("ssc", "Unit"), name=unit)
@@ -67,8 +74,11 @@ def write_ssp_folder(folder, fmu_dir, parameter_sets, default_set, stop_time):
     connectors = {}
     for name, spec in REGISTRY.items():
         description = read_model_description(str(Path(fmu_dir) / f"{spec.fmu}.fmu"))
-        connectors[name] = [(v.name, v.causality, v.unit or "1") for v in description.modelVariables
-                            if v.causality in ("input", "output")]
+        connectors[name] = [
+            (v.name, v.causality, v.unit or "1")
+            for v in description.modelVariables
+            if v.causality in ("input", "output")
+        ]
     folder = Path(folder)
     for set_name, values in parameter_sets.items():
         values = complete(values)
@@ -97,5 +107,3 @@ def pack_archive(archive, ssp_folder, fmu_dir, parameter_set, parameters, stop_t
             identifier = spec.fmu
             z.write(ssp_folder / ssv_path(parameter_set, name), ssv_path(parameter_set, name))
             z.write(Path(fmu_dir) / f"{identifier}.fmu", f"resources/{identifier}.fmu")
-
-
