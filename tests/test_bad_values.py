@@ -120,6 +120,7 @@ def test_an_integer_set_through_fmi2SetReal_is_refused_by_the_fmu(build_dir, tmp
         slave.freeInstance()
 
 
+@pytest.mark.slow
 def test_seed_high_reaches_seeds_past_an_fmi_integer_deterministically(build_dir, tmp_path):
     """seed + 2^31 seed_high: seed_high = 0 is the old generator; another seed_high another flight."""
 
@@ -142,6 +143,7 @@ def test_seed_high_reaches_seeds_past_an_fmi_integer_deterministically(build_dir
 
 @pytest.mark.hosts
 @pytest.mark.parametrize("host", ["fmpy", "ecos", "libcosim", "container"])
+@pytest.mark.slow
 def test_sigint_stops_every_host_at_a_tick_with_its_files(build_dir, tmp_path, host):
     """SIGINT from another thread 1.5 s in: the handler the run installs catches it in the main thread."""
     timer = threading.Timer(1.5, os.kill, (os.getpid(), signal.SIGINT))

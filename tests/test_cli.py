@@ -130,6 +130,7 @@ def test_build_writes_the_fmus_and_archives(tmp_path, capsys):
     shutil.rmtree(tmp_path)
 
 
+@pytest.mark.slow
 def test_calibrate_writes_the_fitted_map_and_its_report(tmp_path, capsys):
     assert main(["calibrate", "beeplus", "--out", str(tmp_path / "nominal")]) == 0
     assert main(["calibrate", "beeplus", "--out", str(tmp_path / "double"), "--set", "plant.c_L=5e-9"]) == 0
@@ -147,6 +148,7 @@ def test_calibrate_refuses_a_parameter_the_robot_does_not_have(tmp_path, capsys)
     assert "plant.lift" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_thrust_margin_flies_each_margin_and_mode(tmp_path, build_dir, capsys):
     assert main(["thrust-margin", "--margins", "1.02", "1.3", "--out", str(tmp_path), "--build", str(build_dir)]) == 0
     rows = list(csv.DictReader(open(tmp_path / "table.csv")))
@@ -175,6 +177,7 @@ def test_thrust_margin_refuses_a_margin_that_is_not_positive(tmp_path, capsys, l
     assert "--margins -1" in err and "positive" in err
 
 
+@pytest.mark.slow
 def test_thrust_margin_with_the_flapping_wings_fails_below_a_few_percent(tmp_path, build_dir, capsys):
     assert (
         main(
@@ -201,6 +204,7 @@ def test_thrust_margin_with_the_flapping_wings_fails_below_a_few_percent(tmp_pat
         assert by[(mode, 1.3)]["status"] == "completed" and float(by[(mode, 1.3)]["saturated_fraction"]) == 0.0
 
 
+@pytest.mark.slow
 def test_a_flight_that_falls_onto_the_table_is_not_reported_as_completed(tmp_path, build_dir, capsys):
     limits = [f"actuation.a_max{i}=122.4" for i in range(1, 5)] + ["actuation.saturation_mode=0"]
     code = main(

@@ -158,6 +158,7 @@ def hovering():
     }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_the_closed_loop_flapping_hover_holds_position(robot, hovering):
     r = hovering[robot][round(3.5 / BASE) :, 0:3]
@@ -178,6 +179,7 @@ def test_robobee_pitches_at_the_wingbeat_and_symmetric_bee_plus_does_not(hoverin
     assert bee_amplitude < robobee_amplitude / 5
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["robobee-hover", "beeplus-hover", "beeplus-altitude"])
 def test_halving_the_internal_step_changes_an_airborne_flight_by_less_than_the_tolerance(name):
     """The tolerance of tools/scenarios.py: 1 um in position and 1e-5 in the quaternion over 2 s.
@@ -192,6 +194,7 @@ def test_halving_the_internal_step_changes_an_airborne_flight_by_less_than_the_t
     assert np.abs(coarse[:, 6:10] - finer[:, 6:10]).max() < 1e-5
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario", ["robobee-hover-flapping", "beeplus-altitude-flapping", "beeplus-hover-flapping"])
 def test_the_flapping_scenarios_stay_within_the_paper_bounds(scenario, build_dir, tmp_path):
     summary, out = run(scenario, out=tmp_path, build_dir=build_dir)

@@ -17,6 +17,7 @@ import pytest
 from fwmav.tools.cli import main
 from fwmav.tools.cosim.recording import BLOCK_ROWS
 
+pytestmark = pytest.mark.slow
 BASE = 0.0005  # s, the rig's base step
 
 

@@ -170,6 +170,7 @@ def probe(tmp_path, monkeypatch):
     monkeypatch.delitem(sys.modules, "probe_model")
 
 
+@pytest.mark.slow
 def test_a_registered_part_is_built_written_and_flown_with_no_other_edit(probe, tmp_path):
     built = build_fmus(tmp_path / "build")
     assert set(built) == {"Plant", "Actuation", "Mocap", "Controller", "Probe"}

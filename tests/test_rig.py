@@ -26,6 +26,7 @@ def robobee_flight(build_dir, tmp_path_factory):
     return load(out)
 
 
+@pytest.mark.slow
 def test_robobee_takes_off_hovers_and_lands_within_the_papers_bounds(robobee_flight):
     summary, d = robobee_flight
     assert summary["status"] == "completed" and summary["end_time"] == 20.0
@@ -56,6 +57,7 @@ def test_multirate_mocap_changes_only_on_its_2_ms_grid(robobee_flight):
     assert np.isin(np.flatnonzero(powered), u_changed).mean() > 0.9  # the 100-Hz drive, sampled at 2 kHz
 
 
+@pytest.mark.slow
 def test_beeplus_holds_its_hover(build_dir, tmp_path):
     summary, d = load(run("beeplus-hover", out=tmp_path, build_dir=build_dir, stop_time=5.0)[1])
     assert summary["status"] == "completed"
@@ -64,6 +66,7 @@ def test_beeplus_holds_its_hover(build_dir, tmp_path):
     assert np.hypot(d["plant.r1"][hover], d["plant.r2"][hover]).max() < 0.002
 
 
+@pytest.mark.slow
 def test_beeplus_altitude_flight_keeps_roll_and_pitch_within_10_degrees(build_dir, tmp_path):
     summary, d = load(run("beeplus-altitude", out=tmp_path, build_dir=build_dir)[1])
     assert summary["status"] in ("completed", "safety_cutoff")
@@ -73,6 +76,7 @@ def test_beeplus_altitude_flight_keeps_roll_and_pitch_within_10_degrees(build_di
     assert 3.0 < summary["end_time"] < 9.0
 
 
+@pytest.mark.slow
 def test_one_seed_gives_one_result_and_another_seed_another(build_dir, tmp_path):
     outputs = []
     for name, seed in (("a", 5), ("b", 5), ("c", 6)):
@@ -84,6 +88,7 @@ def test_one_seed_gives_one_result_and_another_seed_another(build_dir, tmp_path)
     assert outputs[0] != outputs[2]
 
 
+@pytest.mark.slow
 def test_a_safety_cutoff_keeps_the_files_and_exits_non_zero(build_dir, tmp_path, capsys):
     code = main(["run", "beeplus-altitude", "--build", str(build_dir), "--out", str(tmp_path)])
     assert code == 3

@@ -16,6 +16,7 @@ from fwmav.tools.ssp.structure import read_system
 SSP = sspgen.SSP_FOLDER
 
 
+@pytest.mark.slow
 def test_committed_ssp_folder_is_what_the_code_generates(tmp_path, build_dir):
     sspgen.generate(tmp_path, build_dir / "fmus")
     assert sspgen.differences(SSP, tmp_path) == []
