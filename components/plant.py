@@ -52,7 +52,7 @@ PARAMETERS = (
             maximum=1,
             integer=True,
         ),
-        Parameter("dt_internal", "s", "largest internal integration step (RK4)", positive=True, maximum=0.01),
+        Parameter("dt_internal", "s", "largest internal integration step (RK4)", minimum=1e-6, maximum=0.01),
         Parameter("period", "s", "communication step the plant is designed for", positive=True),
     )
     + matrix_parameters("M_true", "true actuation map (f in N, tau in N.m, per command unit)", "1")

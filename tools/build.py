@@ -26,16 +26,18 @@ def build_fmus(out, components=None) -> dict[str, Path]:
     target = Path(out) / "fmus"
     target.mkdir(parents=True, exist_ok=True)
     built = {}
-    with tempfile.TemporaryDirectory(prefix="fwmav-build-") as staging:
+    with tempfile.TemporaryDirectory(prefix=".building-", dir=target) as staging:  # beside: a rename
         package = Path(staging) / "fwmav"
         shutil.copytree(COMPONENTS, package / "components", ignore=shutil.ignore_patterns("__pycache__"))
-        for component in components or REGISTRY.values():
-            built[component.fmu] = Path(
+        for component in components or REGISTRY.values():  # built aside, then renamed when whole
+            fmu = Path(
                 FmuBuilder.build_FMU(
                     wrapper(component),
-                    dest=target,
+                    dest=Path(staging) / "built",
                     project_files=[package, FMU_SOURCES / "fwmav_slave.py", *component.sources],
                     needsExecutionTool=False,
                 )
             )
+            built[component.fmu] = target / fmu.name
+            shutil.move(fmu, built[component.fmu])
     return built

@@ -61,9 +61,9 @@ def calibrate(args) -> int:
 
 
 def thrust_margin(args) -> int:
-    experiment(args.out, args.margins, args.build, args.flapping)
+    rows = experiment(args.out, args.margins, args.build, args.flapping)
     print(f"results in {args.out}/ (table.csv, summary.json, figure.png, one folder per flight)")
-    return 0
+    return SIGNAL_EXIT_CODES[rows[-1]["signal"]] if rows[-1]["status"] == "interrupted" else 0
 
 
 def env(args) -> int:
@@ -143,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         if args.debug:
             raise
-        print("fwmav: interrupted (Ctrl-C) before the flight began: nothing was recorded", file=sys.stderr)
+        print("fwmav: interrupted (Ctrl-C): stopped, nothing more was written", file=sys.stderr)
         return SIGNAL_EXIT_CODES["SIGINT"]
     except (RunError, MasterError, SspError, FolderError, FileNotFoundError, ValueError) as error:
         if args.debug:

@@ -12,10 +12,26 @@ import numpy as np
 
 from fwmav.components.controller import CUTOFF_REASONS
 from fwmav.tools.analysis.wingbeat import roll_pitch_deg
+from fwmav.tools.cosim.master import MasterError
 from fwmav.tools.cosim.recording import STATUS_COMPLETED, STATUS_SAFETY_CUTOFF, Result
 
 STATUS_FELL = "fell"
 STATUS_GROUNDED = "grounded"
+NEEDED = (
+    "plant.r1",
+    "plant.r2",
+    "plant.r3",
+    "plant.q0",
+    "plant.q1",
+    "plant.q2",
+    "plant.q3",
+    "plant.airborne",
+    "controller.rd1",
+    "controller.rd2",
+    "controller.rd3",
+    "controller.cutoff_reason",
+    "actuation.saturated",
+)
 FALL_HEIGHT = 0.01  # m: back on the table from this high, while the reference is as high, is a fall
 
 
@@ -23,6 +39,10 @@ class FlightFigures:
     """Recorder observer: the summary's figures over every row, in bounded memory."""
 
     def open(self, columns):
+        missing = [name for name in NEEDED if name not in columns]
+        if missing:
+            needs = ", ".join(NEEDED)
+            raise MasterError(f"not the fwmav rig: no output {', '.join(missing)} (the summary needs {needs})")
         self.col = {name: i for i, name in enumerate(columns)}
         self.rows = self.airborne_rows = self.saturated_rows = 0
         self.maxima = {

@@ -8,7 +8,9 @@ written into the archive's parameter set first (tools.ssp.repack), so every host
 same way. What the hosts do differently is in docs/hosts.md.
 """
 
+import os
 import time
+from contextlib import contextmanager
 from ctypes import byref, c_double
 from math import isfinite
 
@@ -120,8 +122,32 @@ class _Run:
         return None
 
 
-def run_ecos(archive, system, stop_time, stop_signals=(), progress=None, recorder=None, stop_request=None):
-    """ecos imports the .ssp and applies the parameter set named at init."""
+def run_ecos(
+    archive, system, stop_time, stop_signals=(), progress=None, recorder=None, stop_request=None, workdir=None
+):
+    """ecos imports the .ssp and applies the parameter set named at init. It unpacks the archive into
+    a folder of its own under TMPDIR and leaves it there: TMPDIR is `workdir` while it runs."""
+    with _tmpdir(workdir):
+        return _run_ecos(archive, system, stop_time, stop_signals, progress, recorder, stop_request)
+
+
+@contextmanager
+def _tmpdir(folder):
+    """TMPDIR = folder (if given) for the block: C++'s temp_directory_path reads it at each call."""
+    old = os.environ.get("TMPDIR")
+    if folder is not None:
+        os.environ["TMPDIR"] = str(folder)
+    try:
+        yield
+    finally:
+        if folder is not None:
+            if old is None:
+                os.environ.pop("TMPDIR", None)
+            else:
+                os.environ["TMPDIR"] = old
+
+
+def _run_ecos(archive, system, stop_time, stop_signals, progress, recorder, stop_request):
     try:
         from ecospy import EcosSimulation
     except OSError as error:  # the wheel needs Debian's libtbb12

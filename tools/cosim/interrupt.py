@@ -3,26 +3,32 @@
 While a flight is on, the default handlers would raise KeyboardInterrupt wherever Python
 happens to be, often inside an FMU's own Python code (which pythonfmu reports as a failed
 doStep) or inside matplotlib. Instead the signal is noted, every host's loop looks at
-`request.signal` once per tick, and the run ends as `interrupted`, its results written.
+`request.signal` once per tick, and the run ends as `interrupted`, its results written. A second
+signal during the flight stops it within the step it is in.
 """
 
 import signal
 import threading
 from contextlib import contextmanager
 
-SIGNALS = (signal.SIGINT, signal.SIGTERM)
-EXIT_CODES = {s.name: 128 + s for s in SIGNALS}  # SIGINT 130, SIGTERM 143, as a shell reports them
+SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+EXIT_CODES = {s.name: 128 + s for s in SIGNALS}  # SIGINT 130, SIGTERM 143, SIGHUP 129, as a shell reports them
 
 
 class StopRequest:
-    """`signal` is None until a stop is asked for, then the signal's number."""
+    """`signal` is None until a stop is asked for, then the signal's number. While `urgent` (set
+    during a flight), a second signal raises KeyboardInterrupt at once: a tick that never ends
+    (a step size that makes the plant crawl) can still be stopped."""
 
     def __init__(self):
         self.signal = None
+        self.urgent = False
 
     def catch(self, number, frame):
         if self.signal is None:
             self.signal = number
+        elif self.urgent:
+            raise KeyboardInterrupt(f"{signal.Signals(number).name} again")
 
     @property
     def name(self):

@@ -18,6 +18,7 @@ one fmi2DoStep and one fmi2GetReal, through ctypes arrays built once.
 
 import math
 import operator
+import re
 import time
 from ctypes import byref, c_double, c_uint
 from dataclasses import dataclass
@@ -49,6 +50,7 @@ from fwmav.tools.ssp.archive import extract_fmu
 
 NANOSECONDS = 1_000_000_000
 MIN_BASE_STEP_NS = 1_000  # 1 us: a finer base step is a typo or a step size that is not a multiple
+MAX_SECONDS = 1e9  # s (32 years): time in integer nanoseconds stays far inside 64 bits
 MAX_SCHEDULE = 100_000  # base ticks after which the components' steps repeat
 
 
@@ -71,6 +73,8 @@ class Schedule:
         """The number of base ticks in stop_time; a MasterError unless it is a positive whole number."""
         if not (isinstance(stop_time, (int, float)) and math.isfinite(stop_time) and stop_time > 0):
             raise MasterError(f"{what} {stop_time!r}: must be a finite number of seconds > 0")
+        if stop_time > MAX_SECONDS:
+            raise MasterError(f"{what} {stop_time!r} s: longer than {MAX_SECONDS:g} s, the longest the master counts")
         stop_ns = round(stop_time * NANOSECONDS)
         if stop_ns < self.base_ns:
             raise MasterError(f"{what} {stop_time:g} s is shorter than one base step ({self.base:g} s)")
@@ -140,20 +144,33 @@ class FmuLog:
         return [text.strip() for status, text in self.messages.get(instance, ()) if status >= 3]
 
 
+def open_fmu(spec, folder):
+    """(extracted folder, model description) of a component's FMU, checked as untrusted input: its
+    members (tools.ssp.archive), its model description, and a model identifier that names a library
+    inside it, never a path."""
+    label = spec.fmu_label or str(spec.fmu)
+    try:
+        unzipped = str(extract_fmu(spec.fmu, folder, label))
+        description = read_model_description(unzipped)  # from the folder: its size was checked
+    except SspError as error:
+        raise MasterError(f"component {spec.name}: {error}") from None
+    except Exception as error:
+        raise MasterError(f"component {spec.name}: cannot read FMU {label}: {error}") from None
+    if description.coSimulation is None:
+        raise MasterError(f"component {spec.name}: {label} is not an FMI 2.0 co-simulation FMU")
+    identifier = description.coSimulation.modelIdentifier
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", identifier or ""):
+        raise MasterError(f"component {spec.name}: {label}: model identifier {identifier!r} is not a plain name")
+    return unzipped, description
+
+
 class _Fmu:
     """One component: its FMU instance and its fixed-size exchange buffers."""
 
     def __init__(self, spec, unzipdir, logger, ticks):
         self.name, self.decimation = spec.name, ticks
         self.spec = spec
-        label = spec.fmu_label or str(spec.fmu)
-        try:
-            unzipped = str(extract_fmu(spec.fmu, unzipdir, label))
-            self.description = read_model_description(unzipped)  # from the folder: its size was checked
-        except SspError as error:
-            raise MasterError(f"component {spec.name}: {error}") from None
-        except Exception as error:
-            raise MasterError(f"component {spec.name}: cannot read FMU {label}: {error}") from None
+        unzipped, self.description = open_fmu(spec, unzipdir)
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.outputs = [v for v in self.description.modelVariables if v.causality == "output" and v.type == "Real"]
         self.slave = FMU2Slave(
@@ -162,7 +179,13 @@ class _Fmu:
             modelIdentifier=self.description.coSimulation.modelIdentifier,
             instanceName=spec.name,
         )
-        self.slave.instantiate(callbacks=logger.callbacks, loggingOn=True)  # else pythonfmu drops the messages
+        try:
+            self.slave.instantiate(callbacks=logger.callbacks, loggingOn=True)  # else pythonfmu drops the messages
+        except Exception as error:
+            raise MasterError(
+                f"component {spec.name}: {spec.fmu_label or spec.fmu}: cannot be instantiated "
+                f"({error}: {logger.last(spec.name)})"
+            ) from None
         self.instantiated, self.initialized = True, False
 
     def variable(self, name, where):
@@ -428,8 +451,8 @@ def step_sizes_ns(system):
 
 
 def _nanoseconds(seconds, what):
-    if not math.isfinite(float(seconds)):
-        raise MasterError(f"{what}: step size {seconds!r} s is not a finite number")
+    if not math.isfinite(float(seconds)) or float(seconds) > MAX_SECONDS:
+        raise MasterError(f"{what}: step size {seconds!r} s is not a finite number of at most {MAX_SECONDS:g} s")
     ns = round(float(seconds) * NANOSECONDS)
     if ns <= 0 or abs(ns - float(seconds) * NANOSECONDS) > 1e-3 * max(ns, 1):
         raise MasterError(f"{what}: step size {seconds} s is not a whole number of nanoseconds")

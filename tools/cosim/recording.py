@@ -91,6 +91,12 @@ class Recorder:
         data = np.concatenate(self.kept) if self.kept else np.empty((0, width))
         return Result(status, end_time, reason, self.columns, data, wall_time, self.count, self.stride, self.last)
 
+    def abort(self, status: str, reason: str) -> Result:
+        """The Result of a flight cut short outside the host's loop: what was recorded up to now."""
+        self.flush()
+        end = float(self.last[0]) if self.last is not None else 0.0
+        return self.finish(status, end, reason, 0.0)
+
     def close(self):
         self.flush()
         if self.file is not None:

@@ -12,6 +12,7 @@ instead of deleting it.
 
 import fcntl
 import os
+import re
 import shutil
 import sys
 import time
@@ -27,6 +28,15 @@ class ResultFolder:
     folder.work, then folder.commit() (or folder.discard() for a run refused before time 0)."""
 
     def __init__(self, out: Path, outputs: tuple):
+        bare = not str(out).strip() or Path(out).name in ("", ".", "..")
+        if bare or Path(out).resolve() == Path(out).resolve().parent:
+            raise FolderError(f"--out {str(out)!r}: give a folder of its own for the run's results")
+        unsafe = sorted(set(re.sub(r"[A-Za-z0-9._~/ +,=@-]", "", str(Path(out).absolute()))))
+        if unsafe:  # the FMUs are extracted inside it, and pythonfmu cannot take such a folder
+            raise FolderError(
+                f"--out {str(out)!r}: the path has {''.join(unsafe)!r}, which the FMUs' resource "
+                f"URIs cannot carry; use letters, digits and . _ - + , = @ ~ / and spaces"
+            )
         self.out, self.outputs = Path(out), set(outputs)
         self.path = self.out.with_name(self.out.name + ".partial")
         self.work = (self.path / ".work").absolute()  # fmpy makes file URIs of the paths in it
@@ -34,6 +44,26 @@ class ResultFolder:
         self.lock = None
 
     def __enter__(self):
+        try:
+            self._check_out()
+            self.out.parent.mkdir(parents=True, exist_ok=True)
+            self._lock()
+        except OSError as error:
+            raise FolderError(f"{self.out}: cannot write there ({error.strerror})") from None
+        try:
+            if self.path.exists():  # left by a run that was killed: keep it, aside
+                aside = _free_name(self.out, "unfinished")
+                self.path.rename(aside)
+                print(f"fwmav: {self.path} was left by a run that did not finish; moved to {aside}", file=sys.stderr)
+            self.work.mkdir(parents=True)
+        except OSError as error:
+            self._release()
+            raise FolderError(f"{self.out}: cannot write there ({error.strerror})") from None
+        return self
+
+    def _check_out(self):
+        if self.out.is_symlink():
+            raise FolderError(f"{self.out}: is a symbolic link; give the folder itself")
         if self.out.exists() and not self.out.is_dir():
             raise FolderError(f"{self.out}: exists and is not a folder")
         if self.out.is_dir():
@@ -43,30 +73,22 @@ class ResultFolder:
                     f"{self.out}: holds {foreign[0]!r}, which is not a result of fwmav run; "
                     f"give another --out (a run replaces its folder whole)"
                 )
-        try:
-            self.out.parent.mkdir(parents=True, exist_ok=True)
-            self._lock()
-        except OSError as error:
-            raise FolderError(f"{self.out}: cannot write there ({error.strerror})") from None
-        if self.path.exists():  # left by a run that was killed: keep it, aside
-            aside = self.out.with_name(f"{self.out.name}.unfinished-{time.strftime('%Y%m%d-%H%M%S')}")
-            self.path.rename(aside)
-            print(f"fwmav: {self.path} was left by a run that did not finish; moved to {aside}", file=sys.stderr)
-        try:
-            self.work.mkdir(parents=True)
-        except OSError as error:
-            self._release()
-            raise FolderError(f"{self.out}: cannot write there ({error.strerror})") from None
-        return self
 
-    def commit(self):
-        """Put the finished run in the place of OUT/ (the old one is removed only after that)."""
+    def commit(self, beside: str | None = None) -> Path:
+        """Put the finished run in the place of OUT/ (the old one is removed only after that); or, if
+        `beside` names its kind and OUT/ holds an earlier result, beside it as OUT.<beside>-<time>/.
+        Returns where it is."""
         shutil.rmtree(self.work, ignore_errors=True)
+        if beside and (self.out / "summary.json").exists():
+            kept = _free_name(self.out, beside)
+            self.path.rename(kept)
+            return kept
         old = self.out.with_name(f"{self.out.name}.replaced-{os.getpid()}")
         if self.out.exists():
             self.out.rename(old)
         self.path.rename(self.out)
         shutil.rmtree(old, ignore_errors=True)
+        return self.out
 
     def discard(self):
         """A run refused before time 0: nothing of it stays, OUT/ is untouched."""
@@ -109,3 +131,13 @@ class ResultFolder:
             self.lock_path.unlink(missing_ok=True)  # while still holding it; see _lock
             self.lock.close()  # closing the file releases the flock
             self.lock = None
+
+
+def _free_name(out: Path, kind: str) -> Path:
+    """OUT.<kind>-<time>, or OUT.<kind>-<time>-2, -3, ...: a sibling name nothing has yet."""
+    stem = f"{out.name}.{kind}-{time.strftime('%Y%m%d-%H%M%S')}"
+    candidate, n = out.with_name(stem), 1
+    while candidate.exists():
+        n += 1
+        candidate = out.with_name(f"{stem}-{n}")
+    return candidate

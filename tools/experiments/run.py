@@ -21,7 +21,7 @@ from fwmav.tools.analysis.wingbeat import flight_window, oscillation, plot_wingb
 from fwmav.tools.build import ROOT, build_fmus
 from fwmav.tools.cosim.interrupt import EXIT_CODES as SIGNAL_EXIT_CODES
 from fwmav.tools.cosim.interrupt import stop_on_signals
-from fwmav.tools.cosim.master import Master, MasterError
+from fwmav.tools.cosim.master import Master, MasterError, schedule
 from fwmav.tools.cosim.recording import STATUS_ERROR, STATUS_INTERRUPTED, STATUS_RUNNING, STATUS_SAFETY_CUTOFF, Recorder
 from fwmav.tools.experiments.resultfolder import ResultFolder
 from fwmav.tools.experiments.scenarios import SCENARIOS
@@ -41,7 +41,9 @@ class RunError(Exception):
 
 
 def build_all(out):
-    """Build the four FMUs and one .ssp archive per scenario into `out`."""
+    """Build one FMU per registered component and one .ssp archive per scenario into `out`."""
+    if not str(out).strip():
+        raise RunError("--out '': give the folder to build in")
     out = Path(out)
     fmus = build_fmus(out)
     for scenario in SCENARIOS.values():
@@ -65,6 +67,8 @@ def _is_stale(archive):
 
 def resolve(target, build_dir):
     """(archive path, scenario or None) for a scenario name or a path to an .ssp."""
+    if not str(build_dir).strip():
+        raise RunError("--build '': give the folder the FMUs and archives are built in")
     if target.endswith(".ssp") or "/" in target:
         path = Path(target)
         if not path.is_file():
@@ -133,7 +137,7 @@ def run(
             raise RunError(f"--set {key}={value!r}: not a finite number")
     archive, scenario = resolve(target, build_dir)
     name = scenario.name if scenario else archive.stem
-    out = Path(out) if out else Path("results") / name
+    out = Path(out) if out is not None else Path("results") / name
     summary = {
         "scenario": name,
         "robot": scenario.robot if scenario else "unknown",
@@ -150,25 +154,40 @@ def run(
             stop = stop_time if stop_time is not None else system.stop_time
             if stop is None:
                 raise RunError(f"{archive}: no stop time (give --stop-time)")
+            schedule(system, base_step).ticks(stop)
             _check_parameters(archive, system, overrides)
-            figures = FlightFigures()
-            recorder = Recorder(folder.path / "result.csv", [figures])
-            bar = _progress_bar if progress else None
-            if host == "fmpy":
-                master = Master(
-                    system,
-                    folder.work,
-                    overrides=overrides,
-                    base_step=base_step,
-                    record_every=record_every,
-                    stop_signals=STOP_SIGNALS,
-                )
-                result = master.run(stop, recorder, bar, request)
-            else:
-                result = _run_elsewhere(host, archive, system, folder.work, stop, overrides, recorder, request, bar)
-        except (SspError, MasterError, RunError):
+        except (SspError, MasterError, RunError) as error:
             folder.discard()
-            raise
+            raise _naming(error, archive) from None
+        figures = FlightFigures()
+        recorder = Recorder(folder.path / "result.csv", [figures])
+        try:
+            request.urgent = True
+            result = _fly(
+                host,
+                archive,
+                system,
+                folder.work,
+                stop,
+                overrides,
+                base_step,
+                record_every,
+                recorder,
+                request,
+                _progress_bar if progress else None,
+            )
+        except (SspError, MasterError, RunError) as error:  # refused before time 0
+            recorder.close()
+            folder.discard()
+            raise _naming(error, archive) from None
+        except KeyboardInterrupt:  # a second signal, within a step
+            result = recorder.abort(STATUS_INTERRUPTED, f"stopped by {request.name} twice, within a step")
+        except OSError as error:  # result.csv cannot be written (disk full)
+            result = recorder.abort(STATUS_ERROR, f"cannot write {folder.path}: {error.strerror or error}")
+        finally:
+            request.urgent = False
+        if request.signal is not None and result.status in (STATUS_ERROR, STATUS_INTERRUPTED):
+            result.status = STATUS_INTERRUPTED  # an FMU that the second signal stopped fails
         if progress:
             _progress_bar(result.end_time / stop, done=True)
         summary.update(summarize(result, figures))
@@ -187,14 +206,41 @@ def run(
         with np.errstate(over="ignore", invalid="ignore"):  # a diverged flight is drawn as it is
             plot(result, summary, folder.path / "figure.png")
             plot_wingbeats(rows, result.columns, summary, wingbeat_hz, folder.path / "wingbeats.png")
-        folder.commit()
+        # a flight that did not end on its own never takes the place of an earlier result
+        out = folder.commit(
+            beside=summary["status"] if summary["status"] in (STATUS_INTERRUPTED, STATUS_ERROR) else None
+        )
     return summary, out
+
+
+def _naming(error, archive):
+    """The error, its message naming the archive if it does not yet."""
+    return error if str(archive) in str(error) else type(error)(f"{archive}: {error}")
+
+
+def _fly(host, archive, system, workdir, stop, overrides, base_step, record_every, recorder, request, bar):
+    """The flight in the chosen host: a Result."""
+    if host == "fmpy":
+        master = Master(
+            system,
+            workdir,
+            overrides=overrides,
+            base_step=base_step,
+            record_every=record_every,
+            stop_signals=STOP_SIGNALS,
+        )
+        return master.run(stop, recorder, bar, request)
+    return _run_elsewhere(host, archive, system, workdir, stop, overrides, recorder, request, bar)
 
 
 def _run_elsewhere(host, archive, system, workdir, stop, overrides, recorder, request, bar):
     """ecos and libcosim read the archive themselves, so overrides go into a copy of it; the
-    container takes them as start values."""
+    container takes them as start values. Each FMU is checked first, as the master checks it."""
     from fwmav.tools.cosim import hosts
+    from fwmav.tools.cosim.master import open_fmu
+
+    for index, spec in enumerate(system.components):
+        open_fmu(spec, Path(workdir) / "checked" / f"fmu{index}")
 
     if overrides and host != "container":
         archive = repack(archive, Path(workdir) / "with-overrides.ssp", overrides)
@@ -202,8 +248,9 @@ def _run_elsewhere(host, archive, system, workdir, stop, overrides, recorder, re
         from fwmav.tools.cosim.container import run_container
 
         return run_container(system, workdir, stop, STOP_SIGNALS, bar, overrides, recorder, request)
-    run_host = hosts.run_ecos if host == "ecos" else hosts.run_libcosim
-    return run_host(archive, system, stop, STOP_SIGNALS, bar, recorder, request)
+    if host == "ecos":
+        return hosts.run_ecos(archive, system, stop, STOP_SIGNALS, bar, recorder, request, workdir)
+    return hosts.run_libcosim(archive, system, stop, STOP_SIGNALS, bar, recorder, request)
 
 
 def _check_parameters(archive, system, overrides):
@@ -220,6 +267,11 @@ def _check_parameters(archive, system, overrides):
     for component in system.components:
         if component.name not in REGISTRY:  # a part of someone else's archive: its FMU checks
             continue
+        for name, (kind, _) in component.parameters.items():
+            if kind not in ("Real", "Integer"):
+                raise RunError(
+                    f"{archive}: {component.name}: parameter {name} is a {kind} in its parameter set, not a number"
+                )
         values = {**defaults(component.name), **{name: value for name, (_, value) in component.parameters.items()}}
         values.update(
             {
@@ -230,7 +282,7 @@ def _check_parameters(archive, system, overrides):
         )
         try:
             REGISTRY[component.name].build(values)
-        except ValueError as error:
+        except (ValueError, TypeError) as error:
             raise RunError(f"{archive}: {component.name}: {error}") from None
 
 

@@ -15,6 +15,8 @@ summary.json and figure.png go to the result folder.
 
 import csv
 import json
+import math
+import sys
 from math import sqrt
 from pathlib import Path
 
@@ -40,8 +42,10 @@ def overrides_for(margin, flapping=False):
 def experiment(out, margins=MARGINS, build_dir="build", flapping=False):
     """Fly every margin; write the table, summary and figure into `out`; return the rows."""
     for margin in margins:
-        if not margin > 0:
-            raise ValueError(f"--margins {margin:g}: the maximum lift must be a positive multiple of the weight")
+        if not (math.isfinite(margin) and margin > 0):
+            raise ValueError(f"--margins {margin:g}: the maximum lift must be a finite positive multiple of the weight")
+    if len(set(margins)) != len(margins):
+        raise ValueError(f"--margins {' '.join(f'{m:g}' for m in margins)}: a margin is given twice")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     scenario = f"{SCENARIO}-flapping" if flapping else SCENARIO
@@ -58,6 +62,7 @@ def experiment(out, margins=MARGINS, build_dir="build", flapping=False):
                 "saturation": MODES[mode],
                 "margin": margin,
                 "status": summary["status"],
+                "signal": summary["signal"],
                 "end_time_s": summary["end_time"],
                 "airborne_time_s": summary["airborne_time_s"],
                 "fell_at_s": summary["fell_at_s"],
@@ -74,6 +79,9 @@ def experiment(out, margins=MARGINS, build_dir="build", flapping=False):
             f"{summary['airborne_time_s']:6.3f} s, saturated {_percent(summary['saturated_fraction'])}, "
             f"horizontal error {_mm(summary['max_horizontal_error_m'])}; {summary['reason']}"
         )
+        if summary["status"] == "interrupted":  # Ctrl-C stops the experiment, not only this flight
+            print(f"fwmav: thrust-margin interrupted: {len(rows)} flights in the table", file=sys.stderr)
+            break
     with open(out / "table.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()
@@ -100,6 +108,8 @@ def _plot(rows, scenario, path):
     fig, (top, middle, bottom) = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
     for colour, mode in zip(("C0", "C1"), MODES.values()):
         series = [r for r in rows if r["saturation"] == mode]
+        if not series:  # an experiment stopped before this mode
+            continue
         margins = np.array([r["margin"] for r in series])
         completed = np.array([r["status"] == "completed" for r in series])
         airborne = np.array([r["airborne_time_s"] for r in series])

@@ -58,3 +58,16 @@ def unsafe_path(path):
     if ".." in path.split("/"):
         return "has a '..' component"
     return None
+
+
+MAX_XML_DEPTH = 64  # SSP files are a few levels deep; other hosts' parsers recurse (libcosim crashes)
+
+
+def shallow(root, where):
+    """The root of a parsed XML file, if it is no deeper than MAX_XML_DEPTH; else an SspError."""
+    level = [root]
+    for _ in range(MAX_XML_DEPTH):
+        level = [child for node in level for child in node]
+        if not level:
+            return root
+    raise SspError(f"{where}: XML nested more than {MAX_XML_DEPTH} levels deep")

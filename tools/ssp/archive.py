@@ -9,7 +9,7 @@ import zlib
 from pathlib import Path, PurePosixPath
 from xml.etree import ElementTree as ET
 
-from . import NS, VALUE_TAGS, SspError, q, shown, unsafe_path
+from . import NS, VALUE_TAGS, SspError, q, shallow, shown, unsafe_path
 
 MAX_MEMBERS = 10_000  # members of one zip (an .ssp, an FMU)
 MAX_MEMBER_BYTES = 1 << 30  # one member
@@ -150,7 +150,7 @@ def _read_xml_member(z, infos, name, where):
     sink = io.BytesIO()
     try:
         _stream(z, infos[name], sink, where, _ssp_parsed, 0)
-        return ET.fromstring(sink.getvalue())
+        return shallow(ET.fromstring(sink.getvalue()), f"{where}: member {shown(name)}")
     except _MEMBER_ERRORS as error:
         raise SspError(f"{where}: member {shown(name)} cannot be read ({error})") from None
     except ET.ParseError as error:

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from . import NS, VALUE_TAGS, SspError, archive, q, shown, unsafe_path
+from . import NS, VALUE_TAGS, SspError, archive, q, shallow, shown, unsafe_path
 from .archive import extract_archive, member_label
 
 ARCHIVE_FOLDER = "archive"  # open_system extracts an .ssp into workdir/ARCHIVE_FOLDER
@@ -40,7 +40,7 @@ def _xml_root(path, where, missing):
     if size > archive.MAX_XML_BYTES:
         raise SspError(f"{where}: {size} bytes, more than the limit of {archive.MAX_XML_BYTES} for an XML file")
     try:
-        return ET.parse(path).getroot()
+        return shallow(ET.parse(path).getroot(), where)
     except (ET.ParseError, ValueError) as error:
         raise SspError(f"{where}: not well-formed XML ({error})") from None
 
@@ -58,9 +58,9 @@ def _value(kind, text):
     if text is None:
         return None
     if kind == "Real":
-        return _real(text)
+        return _real(text) if len(text) < 64 else None
     if kind == "Integer":
-        value = int(text) if _INTEGER.fullmatch(text.strip()) else None
+        value = int(text) if len(text) < 40 and _INTEGER.fullmatch(text.strip()) else None
         return value if value is not None and -(2**31) <= value < 2**31 else None
     if kind == "Boolean":
         return {"true": True, "1": True, "false": False, "0": False}.get(text.strip())

@@ -1,5 +1,6 @@
 """Writing the rig's SSP files: the system structure, the parameter sets, self-contained archives."""
 
+import os
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -100,10 +101,12 @@ def pack_archive(archive, ssp_folder, fmu_dir, parameter_set, parameters, stop_t
         hint.set("value", repr(parameters[name]["period"]))
     root.find("ssd:DefaultExperiment", NS).set("stopTime", repr(stop_time))
     Path(archive).parent.mkdir(parents=True, exist_ok=True)
-    with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as z:
+    writing = Path(f"{archive}.partial")  # renamed when whole: an interrupted build leaves no half archive
+    with zipfile.ZipFile(writing, "w", zipfile.ZIP_DEFLATED) as z:
         ET.indent(root)
         z.writestr("SystemStructure.ssd", ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n")
         for name, spec in REGISTRY.items():
             identifier = spec.fmu
             z.write(ssp_folder / ssv_path(parameter_set, name), ssv_path(parameter_set, name))
             z.write(Path(fmu_dir) / f"{identifier}.fmu", f"resources/{identifier}.fmu")
+    os.replace(writing, archive)
