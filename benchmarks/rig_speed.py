@@ -3,7 +3,7 @@
     python benchmarks/rig_speed.py [--repeat N] [--scenario robobee-hover-flapping] [--hosts ...]
 
 Prints, best of N runs each (this machine's timings vary by tens of percent run to run):
-- the full four-FMU rig under the fmpy master (tools.master), recording every base tick;
+- the full four-FMU rig under the fmpy master (tools.cosim.master), recording every base tick;
 - the same flight with the same components called in-process, no FMI, same coupling
   scheme, and the largest difference between the two flights (0 means the FMI boundary
   changes nothing but the speed);

@@ -14,8 +14,19 @@ A model (no FMI in it) is built from its parameter values and offers
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Protocol
 
 from .parameters import Parameter
+
+
+class Model(Protocol):
+    """What a component's model offers the FMU wrapper and the in-process rig (one of sample or advance)."""
+
+    def outputs(self) -> tuple[float, ...]: ...
+
+    def sample(self, t: float, inputs: list[float]) -> None: ...  # a sampled model, at t = k * period
+
+    def advance(self, h: float, inputs: list[float]) -> None: ...  # a continuous model, over h seconds
 
 
 @dataclass(frozen=True)
@@ -43,7 +54,7 @@ class Component:
     sources: tuple[Path, ...] = ()  # files its FMU bundles besides fwmav.components and the wrapper base
     wrapper: Path | None = None  # its pythonfmu script, if not fmus/<fmu>.py
 
-    def build(self, values: dict):
+    def build(self, values: dict) -> Model:
         """The model for these parameter values (its constructor checks them: ValueError naming one)."""
         return self.model(values)
 

@@ -1,9 +1,9 @@
-"""What the four FMU wrappers share: variables held in one list, units, model structure.
+"""What every FMU wrapper shares: its variables, model and rate from its registry entry, values
+held in one list, units, model structure.
 
-pythonfmu's binary finds the slave class with the regular expression
-`class X(Fmi2Slave):`, so each wrapper must name its base `Fmi2Slave` literally; this module
-supplies a subclass of pythonfmu's under that name. It adds what pythonfmu 0.7.0 leaves out
-(see docs/fmi.md):
+A wrapper is `class Plant(Fmi2Slave): component = "plant"`. pythonfmu's binary takes the class whose
+ancestry has a class named `Fmi2Slave` deepest, and this base is a subclass of pythonfmu's under the
+same name. It adds what pythonfmu 0.7.0 leaves out (see docs/fmi.md):
 
 - every variable's value lives in `self.values`, indexed by value reference, and
   `get_real`/`set_real` answer from it with one list operation instead of a getter call per

@@ -136,8 +136,8 @@ def test_calibrate_writes_the_fitted_map_and_its_report(tmp_path, capsys):
     assert main(["calibrate", "beeplus", "--out", str(tmp_path / "double"), "--set", "plant.c_L=5e-9"]) == 0
     report = (tmp_path / "nominal" / "report.txt").read_text()
     assert "EQ05 coefficients" in report and "nonlinearity" in report
-    _, nominal = read_parameter_set(tmp_path / "nominal" / "actuation.ssv")
-    _, double = read_parameter_set(tmp_path / "double" / "actuation.ssv")
+    nominal = read_parameter_set(tmp_path / "nominal" / "actuation.ssv").values
+    double = read_parameter_set(tmp_path / "double" / "actuation.ssv").values
     c_L = bee_plus()["plant"]["c_L"]
     # the lift, and so the thrust row, is proportional to c_L
     assert double["M_nom11"][1] / nominal["M_nom11"][1] == pytest.approx(5e-9 / c_L, rel=1e-3)
@@ -219,3 +219,13 @@ def test_a_flight_that_falls_onto_the_table_is_not_reported_as_completed(tmp_pat
         and summary["end_time"] == 10.0
         and summary["fell_at_s"] == pytest.approx(1.619, abs=0.01)
     )
+
+
+def test_an_archive_run_by_path_is_labelled_with_the_robot_its_parameter_set_names(build_dir, tmp_path):
+    """The robot travels in the parameter set (an annotation in each .ssv), not guessed from drive_layout."""
+    from fwmav.tools.experiments.run import run
+
+    archive = build_dir / "ssp" / "beeplus-hover.ssp"
+    assert run(str(archive), out=tmp_path / "a", stop_time=0.01)[0]["robot"] == "beeplus"
+    bare = rebuilt(build_dir, tmp_path, lambda name, data: data.replace(b"org.fwmav.robot", b"org.example.other"))
+    assert run(str(bare), out=tmp_path / "b", stop_time=0.01)[0]["robot"] == "unknown"

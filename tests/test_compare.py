@@ -1,4 +1,4 @@
-"""`fwmav compare` (tools.compare.main) on result folders written here, as tools/run.py writes them."""
+"""`fwmav compare` (tools.analysis.compare.main) on result folders written here, as a run writes them."""
 
 import io
 

@@ -84,7 +84,7 @@ def test_wingbeat_averaged_torques_agree_with_the_level_0_map_near_hover(robot, 
     """A torque asked on top of the hover trim, a quarter of its channel's range either way: the
     wings give it within 10 %, with the other torques under 10 % of it, the thrust within 10 % and
     the horizontal force (which the maps lack) under 10 % of the thrust. (The level-0 torques are
-    these wings' slopes at hover, derived in components/robots.py; RoboBee's yaw is the split
+    these wings' slopes at hover, derived in components/robots/; RoboBee's yaw is the split
     cycle's quasi-steady drag: docs/wings.md.)"""
     p = flapping(ROBOTS[robot])
     actuation = Actuation(p["actuation"])
@@ -182,7 +182,7 @@ def test_robobee_pitches_at_the_wingbeat_and_symmetric_bee_plus_does_not(hoverin
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["robobee-hover", "beeplus-hover", "beeplus-altitude"])
 def test_halving_the_internal_step_changes_an_airborne_flight_by_less_than_the_tolerance(name):
-    """The tolerance of tools/scenarios.py: 1 um in position and 1e-5 in the quaternion over 2 s.
+    """The tolerance of tools/experiments/scenarios.py: 1 um in position and 1e-5 in the quaternion over 2 s.
     The flights branch at 2.5 s, airborne: the table's contacts are resolved to an internal step."""
     rig = InProcessRig(SCENARIOS[f"{name}-flapping"].parameters())
     rig.fly(2.5)

@@ -178,6 +178,25 @@ def test_a_refused_parameter_stops_the_run_before_another_host_starts(build_dir,
         err = capsys.readouterr().err.strip()
         assert code == 1 and len(err.splitlines()) == 1
         assert "robobee-hover.ssp: plant: parameter m = -1.0 must be > 0" in err
+        # a controller's own cross-check, once only 'fmi2DoStep failed with status 3' in the container
+        code = main(
+            [
+                "run",
+                "robobee-hover",
+                "--build",
+                str(build_dir),
+                "--out",
+                str(tmp_path / host),
+                "--host",
+                host,
+                "--set",
+                "controller.t_land=2",
+                "--stop-time",
+                "0.5",
+            ]
+        )
+        err = capsys.readouterr().err.strip()
+        assert code == 1 and "robobee-hover.ssp: controller: " in err and "t_land" in err
         assert not (tmp_path / host).exists()  # refused before time 0: nothing written
 
 

@@ -123,7 +123,7 @@ def test_an_fmu_error_keeps_the_files_and_exits_non_zero(build_dir, tmp_path, ca
 
 
 def test_master_flies_the_documented_coupling_scheme_to_the_last_bit(build_dir, tmp_path):
-    """tools.inprocess writes the scheme out over the bare components; the FMUs must agree exactly."""
+    """tools.cosim.inprocess writes the scheme out over the bare components; the FMUs must agree exactly."""
     from fwmav.tools.cosim.inprocess import fly_in_process
     from fwmav.tools.experiments.scenarios import SCENARIOS
 

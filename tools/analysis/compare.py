@@ -1,7 +1,7 @@
 """`fwmav compare DIR_A DIR_B`: the largest difference per variable between two result folders.
 
 A result folder holds `result.csv`: a header `time,component.variable,...` and one row of numbers
-per recorded instant (tools/run.py writes it with numpy savetxt). Instants are matched to the
+per recorded instant (a run writes it with numpy savetxt). Instants are matched to the
 nanosecond. A value that is NaN (or +-inf) in one folder and not at the same instant in the other
 is an infinite difference; NaN against NaN, or inf against the same inf, is equal.
 """

@@ -1,6 +1,6 @@
 """The paper's figures of a flight, kept exactly block by block as the recorder writes it.
 
-`FlightFigures` observes the recorder (tools.recording): over every recorded row it keeps the
+`FlightFigures` observes the recorder (tools.cosim.recording): over every recorded row it keeps the
 airborne time, the largest horizontal and altitude errors, roll and pitch, the saturated
 fraction, whether and when the robot fell or stayed on the table, and the longest airborne
 stretch (for the wingbeat analysis). Nothing in it grows with the length of the flight.

@@ -16,9 +16,9 @@ import shutil
 import time
 from pathlib import Path
 
-from fwmav.tools.cosim.hosts import _Run, base_step_of, output_columns
+from fwmav.tools.cosim.hosts import HostRun, base_step_of, output_columns
 from fwmav.tools.cosim.master import MasterError
-from fwmav.tools.cosim.recording import STATUS_COMPLETED, STATUS_ERROR, STATUS_SAFETY_CUTOFF
+from fwmav.tools.cosim.recording import STATUS_COMPLETED, STATUS_ERROR
 
 
 def describe(system, step_size, overrides=None):
@@ -33,7 +33,7 @@ def describe(system, step_size, overrides=None):
     linked = {(a, x) for a, x, _, _ in system.connections}
     kinds = {(c.name, n): kind for c in system.components for n, (kind, _) in c.parameters.items()}
     start = {(c.name, n): v for c in system.components for n, (_, v) in c.parameters.items()}
-    for key, value in (overrides or {}).items():  # names checked by tools.run before
+    for key, value in (overrides or {}).items():  # names checked by the run before
         name = tuple(key.split(".", 1))
         start[name] = int(value) if kinds[name] == "Integer" else float(value)  # --set gives floats
     return {
@@ -77,7 +77,7 @@ def run_container(
     from fmpy import simulate_fmu
     from fmpy.fmi1 import FMICallException
 
-    run = _Run(system, stop_time, stop_signals, recorder, stop_request)
+    run = HostRun(system, stop_time, stop_signals, recorder, stop_request)
     container = build_container(system, Path(workdir) / "rig.fmu", overrides)
     names = [".".join(c) for c in run.columns]
     seen = {}
@@ -94,18 +94,12 @@ def run_container(
             values = [row[i] for i in seen["order"]]
             run.recorder.append(values)
             seen["end"] = float(values[0])
-            values = values[1:]
-            if run.non_finite(values):
-                seen["stop"] = (
-                    STATUS_ERROR,
-                    f"container: {run.non_finite(values)} at t = {t:.4f} s: "
-                    f"the flight cannot go on (NaN: an FMU failed)",
-                )
-            elif any(values[i] != 0.0 for i in run.stops):
-                seen["stop"] = (STATUS_SAFETY_CUTOFF, ", ".join(stop_signals) + f" at t = {t:.4f} s")
+            stop = run.rule.after(values[1:], seen["end"])
+            if stop:
+                seen["stop"] = (stop[0], f"container: {stop[1]}")
         del fmpy_rows.rows[:-1]
-        if "stop" not in seen and run.interrupted(t):
-            seen["stop"] = run.interrupted(t)
+        if "stop" not in seen and run.rule.before(t):
+            seen["stop"] = run.rule.before(t)
         if progress:
             progress(t / stop_time)
         return "stop" not in seen

@@ -1,10 +1,10 @@
 """The same .ssp in other FMI hosts: ecos (ecospy) and libcosim (libcosimpy); the container
-host is tools/container.py, and `fmpy` is our own master (tools/master.py).
+host is tools/cosim/container.py, and `fmpy` is our own master (tools/cosim/master.py).
 
 Each of these two imports the archive itself: structure, connections, step-size hints and the one bound
 parameter set; we only step it one base step at a time and read every Real output after each
-step, so that the result has the columns and rows of tools.master's. Overrides (`--set`) are
-written into the archive's parameter set first (tools.ssp.repack), so every host gets them the
+step, so that the result has the columns and rows of the master's. Overrides (`--set`) are
+written into the archive's parameter set first (tools.ssp.archive.repack), so every host gets them the
 same way. What the hosts do differently is in docs/hosts.md.
 """
 
@@ -12,18 +12,11 @@ import os
 import time
 from contextlib import contextmanager
 from ctypes import byref, c_double
-from math import isfinite
 
 from fmpy import read_model_description
 
 from fwmav.tools.cosim.master import NANOSECONDS, MasterError, schedule
-from fwmav.tools.cosim.recording import (
-    STATUS_COMPLETED,
-    STATUS_ERROR,
-    STATUS_INTERRUPTED,
-    STATUS_SAFETY_CUTOFF,
-    Recorder,
-)
+from fwmav.tools.cosim.recording import STATUS_COMPLETED, STATUS_ERROR, Recorder, StopRule
 
 HOSTS = ("fmpy", "ecos", "libcosim", "container")
 
@@ -43,37 +36,28 @@ def base_step_of(system):
     return schedule(system).base
 
 
-class _Run:
-    """Steps a host one base step at a time, records, and stops like the master does."""
+class HostRun:
+    """Steps another host one base step at a time, records every row, and stops by the StopRule
+    that our master uses."""
 
     def __init__(self, system, stop_time, stop_signals, recorder=None, stop_request=None):
         self.columns = output_columns(system)
         plan = schedule(system)
         self.base, self.n_ticks = plan.base, plan.ticks(stop_time)
-        self.stops = [self.columns.index(tuple(s.split(".", 1))) for s in stop_signals]
+        names = [".".join(c) for c in self.columns]
+        self.rule = StopRule(names, stop_signals, stop_request)
         self.recorder = recorder if recorder is not None else Recorder(keep_rows=None)
-        self.recorder.open(["time"] + [".".join(c) for c in self.columns])
-        self.stop_request = stop_request
-
-    def interrupted(self, t):
-        """(status, reason) if a stop was asked for, else None."""
-        request = self.stop_request
-        if request is not None and request.signal is not None:
-            return STATUS_INTERRUPTED, f"stopped by {request.name} at t = {t:.4f} s"
-        return None
+        self.recorder.open(["time", *names])
 
     def loop(self, host, step, read, progress=None, initial_row=True):
         """step() -> None or an error text; read() -> the row of outputs. Without initial_row
-        the rows begin after the first step (the host shows no values before it).
-
-        A failed FMU makes its outputs NaN (fmus/fwmav_slave.py): a non-finite value ends the
-        run with an error naming it, also in a host that ignores doStep's status (ecos)."""
-        record, recorded = self.recorder.append, 0
+        the rows begin after the first step (the host shows no values before it)."""
+        record, recorded, rule = self.recorder.append, 0, self.rule
         if initial_row:
             row = read()
-            if self.non_finite(row):
+            if rule.non_finite(row):
                 raise MasterError(
-                    f"{host}: {self.non_finite(row)} after initialisation: that component refused its parameters"
+                    f"{host}: {rule.non_finite(row)} after initialisation: that component refused its parameters"
                 )
             record([0.0, *row])
             recorded = 1
@@ -81,8 +65,9 @@ class _Run:
         started = time.perf_counter()
         while tick < self.n_ticks:
             t = tick * self.base
-            if self.interrupted(t):
-                status, reason = self.interrupted(t)
+            stop = rule.before(t)
+            if stop:
+                status, reason = stop
                 break
             error = step()
             if error and not recorded:
@@ -94,32 +79,13 @@ class _Run:
             row = read()
             record([tick * self.base, *row])
             recorded += 1
-            bad = self.non_finite(row)
-            if bad:
-                status, reason = (
-                    STATUS_ERROR,
-                    (
-                        f"{host}: {bad} after the step at t = {t:.4f} s: the flight "
-                        f"cannot go on (NaN: that FMU failed; --host fmpy shows its message)"
-                    ),
-                )
-                break
-            if any(row[i] != 0.0 for i in self.stops):
-                status = STATUS_SAFETY_CUTOFF
-                reason = ", ".join(".".join(self.columns[i]) for i in self.stops) + f" at t = {tick * self.base:.4f} s"
+            stop = rule.after(row, tick * self.base)
+            if stop:
+                status, reason = stop[0], f"{host}: {stop[1]}"
                 break
             if progress and tick % max(1, self.n_ticks // 100) == 0:
                 progress(tick / self.n_ticks)
         return self.recorder.finish(status, tick * self.base, reason, time.perf_counter() - started)
-
-    def non_finite(self, row):
-        """'component.variable is not finite' for the first such value in a row, else None."""
-        if isfinite(sum(row)):
-            return None
-        for i, x in enumerate(row):
-            if not isfinite(x):
-                return f"{'.'.join(self.columns[i])} = {x}"
-        return None
 
 
 def run_ecos(
@@ -152,7 +118,7 @@ def _run_ecos(archive, system, stop_time, stop_signals, progress, recorder, stop
         from ecospy import EcosSimulation
     except OSError as error:  # the wheel needs Debian's libtbb12
         raise MasterError(f"ecos cannot load: {error} (Debian: apt-get install libtbb12)") from None
-    run = _Run(system, stop_time, stop_signals, recorder, stop_request)
+    run = HostRun(system, stop_time, stop_signals, recorder, stop_request)
     try:
         sim = EcosSimulation(step_size=run.base, ssp_path=str(archive))
     except Exception as error:
@@ -196,7 +162,7 @@ def run_libcosim(archive, system, stop_time, stop_signals=(), progress=None, rec
     from libcosimpy.CosimObserver import CosimObserver
 
     log_output_level(CosimLogLevel.ERROR)
-    run = _Run(system, stop_time, stop_signals, recorder, stop_request)
+    run = HostRun(system, stop_time, stop_signals, recorder, stop_request)
     try:
         execution = CosimExecution.from_ssp_file(str(archive), step_size=round(run.base * NANOSECONDS))
     except AssertionError:

@@ -37,16 +37,10 @@ from fmpy.fmi2 import (
 from fmpy.logging import addLoggerProxy
 
 from fwmav.components.parameters import FMI_INTEGER_MAX, FMI_INTEGER_MIN
-from fwmav.tools.cosim.recording import (
-    STATUS_COMPLETED,
-    STATUS_ERROR,
-    STATUS_INTERRUPTED,
-    STATUS_SAFETY_CUTOFF,
-    Recorder,
-    Result,
-)
+from fwmav.tools.cosim.recording import STATUS_COMPLETED, STATUS_ERROR, Recorder, Result, StopRule
 from fwmav.tools.ssp import SspError
 from fwmav.tools.ssp.archive import extract_fmu
+from fwmav.tools.ssp.structure import SystemSpec
 
 NANOSECONDS = 1_000_000_000
 MIN_BASE_STEP_NS = 1_000  # 1 us: a finer base step is a typo or a step size that is not a multiple
@@ -83,7 +77,7 @@ class Schedule:
         return stop_ns // self.base_ns
 
 
-def schedule(system, base_step=None):
+def schedule(system: SystemSpec, base_step: float | None = None) -> Schedule:
     """The Schedule of a SystemSpec: the base step is the greatest common divisor of the step
     sizes, or `base_step` (s); every step must be a whole number of base steps of at least 1 us."""
     steps = step_sizes_ns(system)
@@ -259,7 +253,15 @@ class _Fmu:
 class Master:
     """Compose the FMUs of a SystemSpec and run them; `run` always frees them."""
 
-    def __init__(self, system, workdir, overrides=None, base_step=None, record_every=1, stop_signals=()):
+    def __init__(
+        self,
+        system: SystemSpec,
+        workdir: Path | str,
+        overrides: dict[str, float] | None = None,
+        base_step: float | None = None,
+        record_every: int = 1,
+        stop_signals: tuple[str, ...] = (),
+    ):
         """overrides: {"component.parameter": value}; stop_signals: bus columns that end the run
         with a safety cut-off when they become nonzero."""
         self.system, self.workdir = system, workdir
@@ -274,7 +276,7 @@ class Master:
         self.base_ns, self.decimations = self.schedule.base_ns, self.schedule.decimations
         self.stop_signals = tuple(stop_signals)
 
-    def run(self, stop_time, recorder=None, progress=None, stop_request=None) -> Result:
+    def run(self, stop_time: float, recorder: Recorder | None = None, progress=None, stop_request=None) -> Result:
         """Run from 0 to stop_time (s), recording into `recorder` (by default in memory), until
         the stop time, a stop signal, a failed FMU or `stop_request.signal`. Returns a Result;
         raises MasterError only before time 0."""
@@ -356,12 +358,10 @@ class Master:
         bus = [0.0] * len(bus_index)
         for fmu in fmus:
             _read_outputs(fmu, bus)
-        stops = [bus_index[tuple(s.split(".", 1))] for s in self.stop_signals]
-        columns = [f"{c}.{v}" for c, v in bus_index]
+        rule = StopRule([f"{c}.{v}" for c, v in bus_index], self.stop_signals, stop_request, finite=False)
         status, reason, tick = STATUS_COMPLETED, "reached the stop time", 0
         every = self.record_every
         record = recorder.append
-        interrupt = stop_request if stop_request is not None else _NEVER
         started = time.perf_counter()
         report = max(1, n_ticks // 100)
         recorded = -1
@@ -369,8 +369,9 @@ class Master:
             if tick % every == 0:
                 record([tick * base, *bus])
                 recorded = tick
-            if interrupt.signal is not None:
-                status, reason = STATUS_INTERRUPTED, f"stopped by {interrupt.name} at t = {tick * base:.4f} s"
+            stop = rule.before(tick * base)
+            if stop:
+                status, reason = stop
                 break
             t = tick * base
             due = schedule[tick % period]
@@ -392,22 +393,15 @@ class Master:
             for fmu in due:
                 _read_outputs(fmu, bus)
             tick += 1
-            if stops and any(bus[i] != 0.0 for i in stops):
-                status = STATUS_SAFETY_CUTOFF
-                reason = ", ".join(columns[i] for i in stops if bus[i] != 0.0) + f" at t = {tick * base:.4f} s"
+            stop = rule.after(bus, tick * base)
+            if stop:
+                status, reason = stop
                 break
             if progress and tick % report == 0:
                 progress(tick / n_ticks)
         if recorded != tick:
             record([tick * base, *bus])
         return recorder.finish(status, tick * base, reason, time.perf_counter() - started)
-
-
-class _Never:
-    signal = None
-
-
-_NEVER = _Never()
 
 
 def _log_message(environment, instance, status, category, message):

@@ -3,12 +3,13 @@
 A host hands the recorder one row per recorded tick (time first, then every Real output as
 `component.variable`). Every `block_rows` rows the recorder writes them to result.csv and flushes,
 so a run that is killed leaves a valid file up to its last block; it passes each block to its
-observers (tools.metrics keeps the paper's figures exactly, over every row); and it keeps a copy in
+observers (tools.analysis.metrics keeps the paper's figures exactly, over every row); and it keeps a copy in
 memory for the figures, every row up to `keep_rows`, then every second row, every fourth, ...,
 so memory stays bounded for any stop time.
 """
 
 from dataclasses import dataclass
+from math import isfinite
 from pathlib import Path
 
 import numpy as np
@@ -102,3 +103,41 @@ class Recorder:
         if self.file is not None:
             self.file.close()
             self.file = None
+
+
+class StopRule:
+    """Why a flight ends before its stop time, the same in every host: (status, reason), or None.
+
+    Before a tick: a stop request (Ctrl-C, SIGTERM) -> interrupted. After a tick: a value that is not
+    finite -> error (an FMU failed: ours make their outputs NaN, and some hosts, ecos, pass them on and
+    ignore the failed step), where the host cannot see the FMU's own failure (`finite`; our master
+    sees it, and the FMU's message, in doStep's status); a stop signal that became nonzero ->
+    safety_cutoff.
+    """
+
+    def __init__(self, columns: list, stop_signals=(), request=None, finite: bool = True):
+        self.columns = list(columns)  # "component.variable" of each value, in order (no time)
+        self.stops = [self.columns.index(s) for s in stop_signals]
+        self.request, self.finite = request, finite
+
+    def before(self, t: float):
+        request = self.request
+        if request is not None and request.signal is not None:
+            return STATUS_INTERRUPTED, f"stopped by {request.name} at t = {t:.4f} s"
+        return None
+
+    def after(self, values, t: float):
+        bad = self.finite and self.non_finite(values)
+        if bad:
+            return STATUS_ERROR, f"{bad} at t = {t:.4f} s: the flight cannot go on (a failed FMU publishes NaN)"
+        fired = [self.columns[i] for i in self.stops if values[i] != 0.0]
+        if fired:
+            return STATUS_SAFETY_CUTOFF, f"{', '.join(fired)} at t = {t:.4f} s"
+        return None
+
+    def non_finite(self, values):
+        """'component.variable = value' for the first value that is not finite, else None."""
+        if isfinite(sum(values)) or all(map(isfinite, values)):  # the sum's overflow is no NaN
+            return None
+        i = next(i for i, x in enumerate(values) if not isfinite(x))
+        return f"{self.columns[i]} = {values[i]}"

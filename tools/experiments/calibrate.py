@@ -171,7 +171,7 @@ def write_calibration(path, calibration):
 
 def calibrated_map(robot):
     """{M_nom11: .., M_nom44: ..} from the committed calibration of `robot` (ssp/calibration/)."""
-    _, values = read_parameter_set(calibration_file(robot))
+    values = read_parameter_set(calibration_file(robot)).values
     return {name: value for name, (_, value) in values.items()}
 
 

@@ -1,9 +1,10 @@
 """`fwmav run`: one co-simulation, its result.csv, summary.json, figure.png and wingbeats.png.
 
 The run writes into a folder beside its result folder and takes the result folder's place only
-when it has ended (tools.resultfolder); result.csv is written as the flight goes
-(tools.recording); Ctrl-C and SIGTERM end the flight at the next tick as `interrupted`, with
-every file written (tools.interrupt). Every number is checked where it enters, before time 0.
+when it has ended (resultfolder.py); result.csv is written as the flight goes
+(tools/cosim/recording.py); Ctrl-C, SIGTERM and SIGHUP end the flight at the next tick as
+`interrupted`, with every file written (tools/cosim/interrupt.py). Every number is checked where
+it enters, before time 0.
 """
 
 import json
@@ -107,16 +108,16 @@ def exit_code(summary):
 
 
 def run(
-    target,
-    out=None,
-    stop_time=None,
-    overrides=None,
-    build_dir="build",
-    base_step=None,
-    record_every=1,
-    progress=False,
-    host="fmpy",
-):
+    target: str,
+    out: Path | str | None = None,
+    stop_time: float | None = None,
+    overrides: dict[str, float] | None = None,
+    build_dir: Path | str = "build",
+    base_step: float | None = None,
+    record_every: int = 1,
+    progress: bool = False,
+    host: str = "fmpy",
+) -> tuple[dict, Path]:
     """Run a scenario or an .ssp in a host; write the result folder; return (summary dict, out folder).
 
     Raises RunError, SspError, MasterError or FolderError, naming what is wrong, for a run that
@@ -199,7 +200,7 @@ def run(
         rows = window_rows(result, window, folder.path / "result.csv")
         summary.update(oscillation(rows, result.columns, wingbeat_hz))
         if scenario is None:
-            summary["robot"] = _robot_of(system)
+            summary["robot"] = system.robot or "unknown"
         _write_json(folder.path / "summary.json", summary)
         from fwmav.tools.analysis.figure import plot
 
@@ -292,11 +293,6 @@ def _parameter(system, component_name, name, default=None):
         if component.name == component_name and name in component.parameters:
             return component.parameters[name][1]
     return default
-
-
-def _robot_of(system):
-    layout = _parameter(system, "actuation", "drive_layout")
-    return {0: "robobee", 1: "beeplus"}.get(None if layout is None else int(layout), "unknown")
 
 
 def _write_json(path, summary):

@@ -103,6 +103,11 @@ SCENARIOS = {
 SCENARIOS.update({f.name: f for f in flapping_variants(list(SCENARIOS.values()))})
 
 
+def set_robots():
+    """{parameter set: the robot it describes}, for every set parameter_sets() gives."""
+    return {**{name: name for name in ROBOTS}, **{name: s.robot for name, s in SCENARIOS.items()}}
+
+
 def parameter_sets():
     """The parameter sets written to ssp/: each robot with its default flight, and each scenario."""
     return {

@@ -9,7 +9,7 @@ a_max_i = sqrt(margin) x the hover amplitude (as `components.robots.with_flappin
 Each margin is flown with both of the driver's saturation modes (plain clipping, as a simple
 driver does, and keeping the torques first). Each flight reports how long it lasted, how
 much of its airborne time the actuation was saturated, and how it ended (a fall, with its time,
-or a robot that never rose from the table, are reported as such: tools/run.py); table.csv,
+or a robot that never rose from the table, are reported as such: tools/experiments/run.py); table.csv,
 summary.json and figure.png go to the result folder.
 """
 

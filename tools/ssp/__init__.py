@@ -16,7 +16,9 @@ NS = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+    "fwmav": "https://fwmav.invalid/SSP/annotations",
 }
+ROBOT_ANNOTATION = "org.fwmav.robot"  # ssc:Annotation type of the robot a parameter set describes
 for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
 

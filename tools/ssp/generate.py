@@ -4,7 +4,7 @@
     python -m fwmav.tools.ssp.generate --check  # exit 1 if ssp/ differs from what the code gives
 
 The committed files are what other FMI hosts read; this keeps them in step with
-`components/robots.py` and `tools/scenarios.py`. The calibrations come first: the flapping
+`components/robots/` and `tools/experiments/scenarios.py`. The calibrations come first: the flapping
 scenarios' parameter sets fly with them.
 """
 
@@ -17,7 +17,7 @@ from pathlib import Path
 from fwmav.components.robots import winged_robots, with_flapping_wings
 from fwmav.tools.build import ROOT, build_fmus
 from fwmav.tools.experiments.calibrate import calibrate, write_calibration
-from fwmav.tools.experiments.scenarios import SCENARIOS, parameter_sets
+from fwmav.tools.experiments.scenarios import SCENARIOS, parameter_sets, set_robots
 
 from .write import write_ssp_folder
 
@@ -29,7 +29,7 @@ def generate(folder, fmu_dir):
     for robot, entry in winged_robots().items():
         calibration = calibrate(robot, with_flapping_wings(entry.parameters()))
         write_calibration(Path(folder) / "calibration" / f"{robot}.ssv", calibration)
-    write_ssp_folder(folder, fmu_dir, parameter_sets(), DEFAULT_SET, SCENARIOS[DEFAULT_SET].stop_time)
+    write_ssp_folder(folder, fmu_dir, parameter_sets(), DEFAULT_SET, SCENARIOS[DEFAULT_SET].stop_time, set_robots())
 
 
 def differences(folder_a, folder_b):

@@ -4,9 +4,10 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 from xml.etree import ElementTree as ET
 
-from . import NS, VALUE_TAGS, SspError, archive, q, shallow, shown, unsafe_path
+from . import NS, ROBOT_ANNOTATION, VALUE_TAGS, SspError, archive, q, shallow, shown, unsafe_path
 from .archive import extract_archive, member_label
 
 ARCHIVE_FOLDER = "archive"  # open_system extracts an .ssp into workdir/ARCHIVE_FOLDER
@@ -30,6 +31,7 @@ class SystemSpec:
     connections: list  # [(from, variable, to, variable)]
     stop_time: float | None
     parameter_set: str | None
+    robot: str | None = None  # the robot its parameter sets name
 
 
 def _xml_root(path, where, missing):
@@ -93,7 +95,7 @@ def read_system(ssd_path, label=None):
     if root.tag != q("ssd", "SystemStructureDescription"):
         raise SspError(f"{where}: the root element is not ssd:SystemStructureDescription")
     base = ssd_path.parent
-    components, sets = [], set()
+    components, sets, robots = [], set(), set()
     for node in root.iter(q("ssd", "Component")):
         name = node.get("name")
         if name is None or not _IDENTIFIER.fullmatch(name):
@@ -115,9 +117,10 @@ def read_system(ssd_path, label=None):
                     f"(inline parameter values) is not supported"
                 )
             ssv = _source(base, binding.get("source"), where, f"component {name}: parameter binding")
-            set_name, values = read_parameter_set(ssv, label)
-            sets.add(set_name)
-            spec.parameters.update(values)
+            parameter_set = read_parameter_set(ssv, label)
+            sets.add(parameter_set.name)
+            robots.add(parameter_set.robot)
+            spec.parameters.update(parameter_set.values)
         components.append(spec)
     if not components:
         raise SspError(f"{where}: the system has no components")
@@ -144,11 +147,23 @@ def read_system(ssd_path, label=None):
                 raise SspError(
                     f"{where}: DefaultExperiment stopTime {experiment.get('stopTime')!r} is not a finite number > 0"
                 )
-    return SystemSpec(components, connections, stop, sets.pop() if len(sets) == 1 else None)
+    return SystemSpec(
+        components,
+        connections,
+        stop,
+        sets.pop() if len(sets) == 1 else None,
+        robots.pop() if len(robots) == 1 else None,
+    )
 
 
-def read_parameter_set(path, label=None):
-    """(ParameterSet name, {parameter: (type, value)}) of an .ssv file; label as for read_system."""
+class ParameterSet(NamedTuple):
+    name: str | None
+    values: dict  # {parameter: (type, value)}
+    robot: str | None  # the robot it describes (the fwmav annotation), if it names one
+
+
+def read_parameter_set(path, label=None) -> ParameterSet:
+    """An .ssv file's ParameterSet; label as for read_system."""
     path = Path(path)
     where = (label or str)(path)
     root = _xml_root(path, where, "parameter file not found")
@@ -174,7 +189,8 @@ def read_parameter_set(path, label=None):
         if value is None:
             raise SspError(f"{where}: parameter {shown(name)}: {text!r} is not a valid {kind}")
         values[name] = (kind, value)
-    return root.get("name"), values
+    robot = root.find(f"ssv:Annotations/ssc:Annotation[@type='{ROBOT_ANNOTATION}']/fwmav:Robot", NS)
+    return ParameterSet(root.get("name"), values, None if robot is None else robot.get("name"))
 
 
 def open_system(path, workdir):

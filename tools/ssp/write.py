@@ -8,11 +8,11 @@ from xml.etree import ElementTree as ET
 from fwmav.components.parameters import BASE_UNITS
 from fwmav.components.registry import CONNECTIONS, REGISTRY, complete
 
-from . import NS, q, ssv_path
+from . import NS, ROBOT_ANNOTATION, q, ssv_path
 
 
-def write_parameter_set(path, set_name, declared, values):
-    """One component's parameter values as an .ssv file."""
+def write_parameter_set(path, set_name, declared, values, robot=None):
+    """One component's parameter values as an .ssv file, naming the robot they describe if given."""
     root = ET.Element(q("ssv", "ParameterSet"), version="1.0", name=set_name)
     parameters = ET.SubElement(root, q("ssv", "Parameters"))
     for p in declared:
@@ -21,6 +21,10 @@ def write_parameter_set(path, set_name, declared, values):
             ET.SubElement(node, q("ssv", "Integer"), value=str(int(values[p.name])))
         else:
             ET.SubElement(node, q("ssv", "Real"), value=repr(float(values[p.name])))
+    if robot is not None:
+        annotations = ET.SubElement(root, q("ssv", "Annotations"))
+        annotation = ET.SubElement(annotations, q("ssc", "Annotation"), type=ROBOT_ANNOTATION)
+        ET.SubElement(annotation, q("fwmav", "Robot"), name=robot)
     _write(root, path)
 
 
@@ -68,8 +72,9 @@ def _write(root, path):
     Path(path).write_bytes(ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n")
 
 
-def write_ssp_folder(folder, fmu_dir, parameter_sets, default_set, stop_time):
-    """Write SystemStructure.ssd (binding `default_set`) and every parameter set into `folder`."""
+def write_ssp_folder(folder, fmu_dir, parameter_sets, default_set, stop_time, robots=None):
+    """Write SystemStructure.ssd (binding `default_set`) and every parameter set into `folder`;
+    robots: {set: the robot it describes}, written into its parameter files."""
     from fmpy import read_model_description
 
     connectors = {}
@@ -84,7 +89,9 @@ def write_ssp_folder(folder, fmu_dir, parameter_sets, default_set, stop_time):
     for set_name, values in parameter_sets.items():
         values = complete(values)
         for name, spec in REGISTRY.items():
-            write_parameter_set(folder / ssv_path(set_name, name), set_name, spec.parameters, values[name])
+            write_parameter_set(
+                folder / ssv_path(set_name, name), set_name, spec.parameters, values[name], (robots or {}).get(set_name)
+            )
     steps = {name: complete(parameter_sets[default_set])[name]["period"] for name in REGISTRY}
     write_system_structure(folder / "SystemStructure.ssd", connectors, default_set, steps, stop_time)
 
