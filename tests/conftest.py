@@ -7,6 +7,8 @@ not hosts"` is the quick suite.
 """
 
 import importlib
+import subprocess
+import sys
 
 import pytest
 
@@ -46,3 +48,18 @@ def build_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("build")
     build_all(out)
     return out
+
+
+@pytest.fixture
+def fwmav(build_dir):
+    """Start a real `fwmav ... --build build_dir` process in a folder; its output goes to files there."""
+
+    def start(*argv, cwd):
+        return subprocess.Popen(
+            [sys.executable, "-m", "fwmav.tools.cli", *argv, "--build", str(build_dir)],
+            cwd=cwd,
+            stdout=open(cwd / "stdout.txt", "w"),
+            stderr=open(cwd / "stderr.txt", "w"),
+        )
+
+    return start

@@ -7,8 +7,6 @@ takes the place of a completed one; Ctrl-C stops a whole experiment; ecos leaves
 
 import json
 import signal
-import subprocess
-import sys
 import time
 import zipfile
 
@@ -163,15 +161,6 @@ def test_a_second_signal_during_a_flight_stops_it_at_once_and_none_outside_it():
         request.catch(signal.SIGTERM, None)
 
 
-def fwmav(build_dir, *argv, cwd):
-    return subprocess.Popen(
-        [sys.executable, "-m", "fwmav.tools.cli", *argv, "--build", str(build_dir)],
-        cwd=cwd,
-        stdout=open(cwd / "stdout.txt", "w"),
-        stderr=open(cwd / "stderr.txt", "w"),
-    )
-
-
 def wait_for(path, process, timeout=60):
     deadline = time.monotonic() + timeout
     while not path.exists():
@@ -180,11 +169,11 @@ def wait_for(path, process, timeout=60):
 
 
 @pytest.mark.slow
-def test_an_interrupted_run_is_kept_beside_a_completed_one_and_never_replaces_it(build_dir, tmp_path):
+def test_an_interrupted_run_is_kept_beside_a_completed_one_and_never_replaces_it(fwmav, build_dir, tmp_path):
     out = tmp_path / "out"
     assert main(["run", "robobee-hover", "--stop-time", "0.5", "--out", str(out), "--build", str(build_dir)]) == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    process = fwmav(build_dir, "run", "robobee-hover", "--out", str(out), cwd=tmp_path)
+    process = fwmav("run", "robobee-hover", "--out", str(out), cwd=tmp_path)
     wait_for(tmp_path / "out.partial" / "result.csv", process)
     time.sleep(1.0)
     process.send_signal(signal.SIGINT)
@@ -196,10 +185,8 @@ def test_an_interrupted_run_is_kept_beside_a_completed_one_and_never_replaces_it
 
 
 @pytest.mark.slow
-def test_ctrl_c_stops_a_whole_thrust_margin_experiment(build_dir, tmp_path):
-    process = fwmav(
-        build_dir, "thrust-margin", "--margins", "1.5", "2.0", "3.0", "--out", str(tmp_path / "tm"), cwd=tmp_path
-    )
+def test_ctrl_c_stops_a_whole_thrust_margin_experiment(fwmav, tmp_path):
+    process = fwmav("thrust-margin", "--margins", "1.5", "2.0", "3.0", "--out", str(tmp_path / "tm"), cwd=tmp_path)
     wait_for(tmp_path / "tm" / "clip-1.5.partial" / "result.csv", process)
     process.send_signal(signal.SIGINT)
     assert process.wait(timeout=120) == 130

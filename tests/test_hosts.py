@@ -157,47 +157,25 @@ def largest_rd3(folder):
 
 
 @pytest.mark.hosts
-def test_a_refused_parameter_stops_the_run_before_another_host_starts(build_dir, tmp_path, capsys):
-    for host in ("ecos", "libcosim", "container"):
-        code = main(
-            [
-                "run",
-                "robobee-hover",
-                "--build",
-                str(build_dir),
-                "--out",
-                str(tmp_path / host),
-                "--host",
-                host,
-                "--set",
-                "plant.m=-1",
-                "--stop-time",
-                "0.5",
-            ]
-        )
-        err = capsys.readouterr().err.strip()
-        assert code == 1 and len(err.splitlines()) == 1
-        assert "robobee-hover.ssp: plant: parameter m = -1.0 must be > 0" in err
-        # a controller's own cross-check, once only 'fmi2DoStep failed with status 3' in the container
-        code = main(
-            [
-                "run",
-                "robobee-hover",
-                "--build",
-                str(build_dir),
-                "--out",
-                str(tmp_path / host),
-                "--host",
-                host,
-                "--set",
-                "controller.t_land=2",
-                "--stop-time",
-                "0.5",
-            ]
-        )
-        err = capsys.readouterr().err.strip()
-        assert code == 1 and "robobee-hover.ssp: controller: " in err and "t_land" in err
-        assert not (tmp_path / host).exists()  # refused before time 0: nothing written
+@pytest.mark.parametrize("host", ["ecos", "libcosim", "container"])
+@pytest.mark.parametrize(
+    "assignment, named",
+    [
+        ("plant.m=-1", "robobee-hover.ssp: plant: parameter m = -1.0 must be > 0"),
+        # the controller's own cross-check: once only 'fmi2DoStep failed with status 3' in the container
+        ("controller.t_land=2", "robobee-hover.ssp: controller: "),
+    ],
+)
+def test_a_refused_parameter_stops_the_run_before_another_host_starts(
+    host, assignment, named, build_dir, tmp_path, capsys
+):
+    out = tmp_path / host
+    argv = ["--build", str(build_dir), "--out", str(out), "--host", host, "--set", assignment, "--stop-time", "0.5"]
+    code = main(["run", "robobee-hover", *argv])
+    err = capsys.readouterr().err.strip()
+    assert code == 1 and len(err.splitlines()) == 1
+    assert named in err and assignment.split("=")[0].split(".")[1] in err
+    assert not out.exists()  # refused before time 0: nothing written
 
 
 @pytest.mark.hosts

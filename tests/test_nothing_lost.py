@@ -21,16 +21,6 @@ pytestmark = pytest.mark.slow
 BASE = 0.0005  # s, the rig's base step
 
 
-def fwmav(build_dir, *argv, cwd):
-    """A real `fwmav` process; its output goes to files in cwd."""
-    return subprocess.Popen(
-        [sys.executable, "-m", "fwmav.tools.cli", *argv, "--build", str(build_dir)],
-        cwd=cwd,
-        stdout=open(cwd / "stdout.txt", "w"),
-        stderr=open(cwd / "stderr.txt", "w"),
-    )
-
-
 def wait_for_rows(csv, rows, process, timeout=60):
     """Wait until result.csv holds at least `rows` rows (the flight is under way)."""
     deadline = time.monotonic() + timeout
@@ -49,9 +39,9 @@ def rows_of(csv):
 
 
 @pytest.mark.parametrize("sent, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_a_signal_mid_flight_stops_at_a_tick_and_keeps_every_file(build_dir, tmp_path, sent, code):
+def test_a_signal_mid_flight_stops_at_a_tick_and_keeps_every_file(fwmav, build_dir, tmp_path, sent, code):
     out = tmp_path / "out"
-    process = fwmav(build_dir, "run", "robobee-hover", "--out", str(out), cwd=tmp_path)
+    process = fwmav("run", "robobee-hover", "--out", str(out), cwd=tmp_path)
     wait_for_rows(tmp_path / "out.partial" / "result.csv", 2 * BLOCK_ROWS, process)
     process.send_signal(sent)
     assert process.wait(timeout=60) == code
@@ -69,9 +59,11 @@ def test_a_signal_mid_flight_stops_at_a_tick_and_keeps_every_file(build_dir, tmp
     assert "Traceback" not in (tmp_path / "stderr.txt").read_text()
 
 
-def test_a_killed_run_leaves_a_valid_csv_and_a_summary_that_says_so_and_the_next_run_keeps_it(build_dir, tmp_path):
+def test_a_killed_run_leaves_a_valid_csv_and_a_summary_that_says_so_and_the_next_run_keeps_it(
+    fwmav, build_dir, tmp_path
+):
     out = tmp_path / "out"
-    process = fwmav(build_dir, "run", "robobee-hover", "--out", str(out), cwd=tmp_path)
+    process = fwmav("run", "robobee-hover", "--out", str(out), cwd=tmp_path)
     partial = tmp_path / "out.partial"
     wait_for_rows(partial / "result.csv", 3 * BLOCK_ROWS, process)
     process.kill()
@@ -89,9 +81,11 @@ def test_a_killed_run_leaves_a_valid_csv_and_a_summary_that_says_so_and_the_next
     assert json.loads((out / "summary.json").read_text())["status"] == "completed"
 
 
-def test_a_second_run_into_a_folder_being_written_is_refused_and_the_first_one_finishes(build_dir, tmp_path, capsys):
+def test_a_second_run_into_a_folder_being_written_is_refused_and_the_first_one_finishes(
+    fwmav, build_dir, tmp_path, capsys
+):
     out = tmp_path / "out"
-    first = fwmav(build_dir, "run", "robobee-hover", "--stop-time", "8", "--out", str(out), cwd=tmp_path)
+    first = fwmav("run", "robobee-hover", "--stop-time", "8", "--out", str(out), cwd=tmp_path)
     wait_for_rows(tmp_path / "out.partial" / "result.csv", BLOCK_ROWS, first)
     code = main(["run", "beeplus-hover", "--stop-time", "0.01", "--out", str(out), "--build", str(build_dir)])
     err = capsys.readouterr().err.strip()
