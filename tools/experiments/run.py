@@ -281,6 +281,13 @@ def _check_parameters(archive, system, overrides):
                 if key.split(".", 1)[0] == component.name
             }
         )
+        period = values.get("period")
+        if isinstance(period, (int, float)) and abs(period - component.step_size) > 1e-9 * component.step_size:
+            raise RunError(
+                f"{archive}: {component.name}: parameter period = {period!r} s differs from the step size "
+                f"{component.step_size!r} s the archive gives it (its StepSizeHint): the master steps it "
+                f"at that size"
+            )
         try:
             REGISTRY[component.name].build(values)
         except (ValueError, TypeError) as error:
