@@ -51,8 +51,11 @@ def refused(capsys, build_dir, tmp_path, *argv):
         (["--set", "mocap.seed=1.5"], "parameter seed = 1.5 must be an integer"),
         (["--set", "plant.a1=1"], "component plant has no parameter 'a1' in its parameter set"),
         (["--set", "plant.r1=1"], "component plant has no parameter 'r1' in its parameter set"),
-        (["--set", "mocap.period=1e-9"], "mocap: parameter period = 1e-09 s differs from the step size 0.002 s"),
-        (["--set", "plant.period=0.00051"], "plant: parameter period = 0.00051 s differs from the step size 0.0005 s"),
+        (
+            ["--set", "mocap.period=1e-9"],
+            "mocap: parameter period = 1e-09 s is not a whole multiple of the step size 0.002",
+        ),
+        (["--set", "plant.period=0.00051"], "plant: parameter period = 0.00051 s is not a whole multiple of the step"),
     ],
 )
 def test_a_bad_number_is_refused_by_name(capsys, build_dir, tmp_path, argv, named):

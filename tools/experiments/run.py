@@ -281,13 +281,14 @@ def _check_parameters(archive, system, overrides):
                 if key.split(".", 1)[0] == component.name
             }
         )
-        period = values.get("period")
-        if isinstance(period, (int, float)) and abs(period - component.step_size) > 1e-9 * component.step_size:
-            raise RunError(
-                f"{archive}: {component.name}: parameter period = {period!r} s differs from the step size "
-                f"{component.step_size!r} s the archive gives it (its StepSizeHint): the master steps it "
-                f"at that size"
-            )
+        period, step = values.get("period"), component.step_size
+        if isinstance(period, (int, float)) and period > 0:
+            steps = period / step  # the host steps it at `step`; it samples every `period` within
+            if steps < 1 - 1e-9 or abs(steps - round(steps)) > 1e-6:
+                raise RunError(
+                    f"{archive}: {component.name}: parameter period = {period!r} s is not a whole multiple "
+                    f"of the step size {step!r} s the archive gives it (its StepSizeHint)"
+                )
         try:
             REGISTRY[component.name].build(values)
         except (ValueError, TypeError) as error:
