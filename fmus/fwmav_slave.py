@@ -104,8 +104,8 @@ class Fmi2Slave(PythonFmuSlave):
         self.spec = REGISTRY[self.component]
         self.description = self.spec.description
         self.declare_parameters(self.spec.parameters, defaults(self.component))
-        self.inputs = self.declare_inputs(self.spec.inputs)
-        self.outputs = self.declare_outputs(self.spec.outputs)
+        self.inputs = self.declare_ports(self.spec.inputs, Fmi2Causality.input)
+        self.outputs = self.declare_ports(self.spec.outputs, Fmi2Causality.output)
 
     # -- declaring variables -------------------------------------------------------------
     def _add(self, variable, value):
@@ -134,38 +134,18 @@ class Fmi2Slave(PythonFmuSlave):
                 variable = RealWithUnit(p.name, p.unit, **kind)
             self.parameter_vr[p.name] = self._add(variable, defaults[p.name])
 
-    def declare_inputs(self, ports):
-        """The input ports as continuous Real inputs; returns the slice of their values."""
+    def declare_ports(self, ports, causality):
+        """Ports as Real inputs (continuous, with their start) or outputs (continuous or discrete);
+        returns the slice of their values."""
         first = len(self.values)
         for port in ports:
-            self._add(
-                RealWithUnit(
-                    port.name,
-                    port.unit,
-                    causality=Fmi2Causality.input,
-                    description=port.description,
-                    variability=Fmi2Variability.continuous,
-                    start=port.start,
-                ),
-                port.start,
-            )
-        return slice(first, len(self.values))
-
-    def declare_outputs(self, ports):
-        """The output ports as Real outputs, continuous or discrete; returns the slice of their values."""
-        first = len(self.values)
-        for port in ports:
-            variability = Fmi2Variability.continuous if port.continuous else Fmi2Variability.discrete
-            self._add(
-                RealWithUnit(
-                    port.name,
-                    port.unit,
-                    causality=Fmi2Causality.output,
-                    description=port.description,
-                    variability=variability,
-                ),
-                0.0,
-            )
+            output = causality == Fmi2Causality.output
+            continuous = port.continuous or not output
+            kind = dict(variability=Fmi2Variability.continuous if continuous else Fmi2Variability.discrete)
+            if not output:
+                kind["start"] = port.start
+            variable = RealWithUnit(port.name, port.unit, causality=causality, description=port.description, **kind)
+            self._add(variable, 0.0 if output else port.start)
         return slice(first, len(self.values))
 
     # -- the model ------------------------------------------------------------------------

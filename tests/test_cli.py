@@ -64,36 +64,20 @@ def test_connection_to_a_variable_that_does_not_exist(capsys, build_dir, tmp_pat
     assert "mocap has no variable 'r9'" in err
 
 
-def test_parameter_out_of_range_is_named_before_time_0_and_nothing_is_written(capsys, build_dir, tmp_path):
-    err = fails(
-        capsys,
-        "run",
-        "robobee-hover",
-        "--build",
-        str(build_dir),
-        "--out",
-        str(tmp_path / "out"),
-        "--set",
-        "controller.Kd3=-1",
-    )
-    assert "robobee-hover.ssp: controller: parameter Kd3 = -1.0 must be >= 0.0" in err
-    assert list(tmp_path.iterdir()) == []
-
-
-def test_a_component_that_refuses_its_parameters_is_named(capsys, build_dir, tmp_path):
-    """Each value in range, but the controller's cross-check fails: the pre-check builds its model."""
-    err = fails(
-        capsys,
-        "run",
-        "robobee-hover",
-        "--build",
-        str(build_dir),
-        "--out",
-        str(tmp_path / "out"),
-        "--set",
-        "controller.t_land=2",
-    )
-    assert "robobee-hover.ssp: controller: " in err and "t_land" in err
+@pytest.mark.parametrize(
+    "assignment, named",
+    [
+        ("controller.Kd3=-1", ["robobee-hover.ssp: controller: parameter Kd3 = -1.0 must be >= 0.0"]),
+        # each value in range, but the controller's cross-check fails: the pre-check builds its model
+        ("controller.t_land=2", ["robobee-hover.ssp: controller: ", "t_land"]),
+    ],
+)
+def test_a_refused_parameter_is_named_before_time_0_and_nothing_is_written(
+    capsys, build_dir, tmp_path, assignment, named
+):
+    out = str(tmp_path / "out")
+    err = fails(capsys, "run", "robobee-hover", "--build", str(build_dir), "--out", out, "--set", assignment)
+    assert all(text in err for text in named)
     assert list(tmp_path.iterdir()) == []
 
 
