@@ -6,6 +6,8 @@ import sys
 
 from fwmav.components.robots import winged_robots
 from fwmav.tools.analysis.compare import main as compare_main
+from fwmav.tools.build import ROOT
+from fwmav.tools.campaign import CampaignError
 from fwmav.tools.cosim.environment import environment_lines
 from fwmav.tools.cosim.hosts import HOSTS
 from fwmav.tools.cosim.interrupt import EXIT_CODES as SIGNAL_EXIT_CODES
@@ -61,9 +63,42 @@ def calibrate(args) -> int:
 
 
 def thrust_margin(args) -> int:
-    rows = experiment(args.out, args.margins, args.build, args.flapping)
-    print(f"results in {args.out}/ (table.csv, summary.json, figure.png, one folder per flight)")
-    return SIGNAL_EXIT_CODES[rows[-1]["signal"]] if rows[-1]["status"] == "interrupted" else 0
+    summary, _ = experiment(args.out, args.margins, args.build, args.flapping, args.workers)
+    print(f"results in {args.out}/ (table.csv, figure.png, runs.parquet, summary.json, runs/<id>/)")
+    return _campaign_ended(summary)
+
+
+SHIPPED_CAMPAIGNS = ROOT / "ssp" / "campaigns"
+
+
+def campaign(args) -> int:
+    from fwmav.tools.campaign.execute import campaign as fly_campaign
+
+    spec = args.spec
+    if not spec.endswith(".toml") and "/" not in spec and (SHIPPED_CAMPAIGNS / f"{spec}.toml").is_file():
+        spec = SHIPPED_CAMPAIGNS / f"{spec}.toml"  # a campaign shipped with the project, by name
+    summary, out = fly_campaign(
+        spec,
+        out=args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        keep=args.keep,
+        force=args.force,
+        build_dir=args.build,
+        timeout=args.timeout,
+    )
+    counts = ", ".join(f"{n} {status}" for status, n in summary["counts"].items())
+    print(f"{summary['runs']} runs ({counts or 'none recorded'}); {summary['flown_now']} flown now")
+    print(f"results in {out}/ (runs.parquet, summary.json, campaign.png)")
+    return _campaign_ended(summary)
+
+
+def _campaign_ended(summary) -> int:
+    from fwmav.tools.campaign.execute import exit_code
+
+    if summary["status"] != "completed":
+        print(f"fwmav: campaign {summary['status']}: {summary['reason']}", file=sys.stderr)
+    return exit_code(summary)
 
 
 def env(args) -> int:
@@ -79,6 +114,7 @@ HANDLERS = {
     "compare": compare,
     "calibrate": calibrate,
     "thrust-margin": thrust_margin,
+    "campaign": campaign,
     "env": env,
 }
 
@@ -136,6 +172,18 @@ def main(argv: list[str] | None = None) -> int:
     margin.add_argument("--out", default="results/thrust-margin", help="result folder (default results/thrust-margin/)")
     margin.add_argument("--build", default="build", help="where the FMUs and archives are built (default build/)")
     margin.add_argument("--flapping", action="store_true", help="fly beeplus-hover-flapping (level 1) instead")
+    margin.add_argument("--workers", type=int, help="local worker processes (default one per core)")
+    camp = command("campaign", "many flights on a Dask cluster, from a TOML spec (README: Campaigns)")
+    camp.add_argument("spec", metavar="SPEC.toml", help="a spec file, or the name of one in ssp/campaigns/")
+    camp.add_argument("--out", help="result folder (default results/<spec name>/); run again to complete it")
+    camp.add_argument("--workers", type=int, help="local worker processes (default one per core)")
+    camp.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="fly on this existing Dask cluster")
+    camp.add_argument("--timeout", type=float, default=10.0, help="s to wait for --scheduler to answer (default 10)")
+    camp.add_argument(
+        "--keep", choices=("none", "failed", "all"), default="failed", help="runs that keep result.csv (default failed)"
+    )
+    camp.add_argument("--force", action="store_true", help="fly more than a million runs")
+    camp.add_argument("--build", default="build", help="where the FMUs and archives are built (default build/)")
     command("env", "environment lines that let a non-Python host (the ecos CLI) load the FMUs")
     args = parser.parse_args(argv)
     try:
@@ -145,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print("fwmav: interrupted (Ctrl-C): stopped, nothing more was written", file=sys.stderr)
         return SIGNAL_EXIT_CODES["SIGINT"]
-    except (RunError, MasterError, SspError, FolderError, FileNotFoundError, ValueError) as error:
+    except (RunError, MasterError, SspError, FolderError, CampaignError, FileNotFoundError, ValueError) as error:
         if args.debug:
             raise
         print(f"fwmav: error: {error}", file=sys.stderr)

@@ -239,6 +239,14 @@ class _Fmu:
         self.get_real = dll.fmi2GetReal
         self.component = component
 
+    def reset(self):
+        """Back to the state after instantiation (fmi2Terminate, then fmi2Reset), for the next flight."""
+        if self.initialized:
+            self.slave.terminate()
+            self.initialized = False
+        self.slave.reset()
+        self.last_inputs = None
+
     def free(self):
         if self.instantiated:
             try:
@@ -277,25 +285,55 @@ class Master:
         self.stop_signals = tuple(stop_signals)
 
     def run(self, stop_time: float, recorder: Recorder | None = None, progress=None, stop_request=None) -> Result:
-        """Run from 0 to stop_time (s), recording into `recorder` (by default in memory), until
-        the stop time, a stop signal, a failed FMU or `stop_request.signal`. Returns a Result;
-        raises MasterError only before time 0."""
-        n_ticks = self.schedule.ticks(stop_time)
-        recorder = recorder if recorder is not None else Recorder(keep_rows=None)
-        logger = FmuLog()
-        fmus = []
+        """Load the FMUs, fly once (see `fly`) and free them."""
+        with self:
+            return self.fly(stop_time, recorder, progress, stop_request)
+
+    def __enter__(self):
+        """Extract, instantiate and wire the FMUs once, for any number of flights (`fly`)."""
+        self.logger = FmuLog()
+        self.fmus, self.flights = [], 0
         try:
             for index, spec in enumerate(self.system.components):  # never a path made of a name
-                fmus.append(_Fmu(spec, Path(self.workdir) / f"fmu{index}", logger, self.decimations[spec.name]))
-            by_name = {f.name: f for f in fmus}
-            columns, bus_index = self._wire(by_name)
-            self._initialize(fmus, by_name, logger)
-            recorder.open(columns)
-            return self._loop(fmus, bus_index, n_ticks, logger, recorder, progress, stop_request)
-        finally:
-            for fmu in fmus:
-                fmu.free()
-            FmuLog.collecting = None
+                self.fmus.append(
+                    _Fmu(spec, Path(self.workdir) / f"fmu{index}", self.logger, self.decimations[spec.name])
+                )
+            self.by_name = {f.name: f for f in self.fmus}
+            self.columns, self.bus_index = self._wire(self.by_name)
+        except BaseException:
+            self.__exit__(None, None, None)
+            raise
+        return self
+
+    def __exit__(self, kind, error, trace):
+        for fmu in self.fmus:
+            fmu.free()
+        FmuLog.collecting = None
+        return False
+
+    def fly(
+        self,
+        stop_time: float,
+        recorder: Recorder | None = None,
+        progress=None,
+        stop_request=None,
+        overrides: dict[str, float] | None = None,
+    ) -> Result:
+        """Fly from 0 to stop_time (s) with the loaded FMUs, recording into `recorder` (by default in
+        memory), until the stop time, a stop signal, a failed FMU or `stop_request.signal`. A flight
+        after the first resets each FMU (fmi2Reset) first. `overrides` replace the constructor's for
+        this flight. Returns a Result; raises MasterError only before time 0."""
+        n_ticks = self.schedule.ticks(stop_time)
+        recorder = recorder if recorder is not None else Recorder(keep_rows=None)
+        FmuLog.collecting, self.logger.messages = self.logger, {}
+        if self.flights:
+            for fmu in self.fmus:
+                fmu.reset()
+        self.flights += 1
+        overrides = self.overrides if overrides is None else dict(overrides)
+        self._initialize(self.fmus, self.by_name, self.logger, overrides)
+        recorder.open(self.columns)
+        return self._loop(self.fmus, self.bus_index, n_ticks, self.logger, recorder, progress, stop_request)
 
     def _wire(self, by_name):
         """Check the connections and lay out the bus: every Real output of every FMU."""
@@ -329,8 +367,8 @@ class Master:
                 raise MasterError(f"stop signal {signal}: no such output")
         return ["time"] + columns, bus_index
 
-    def _initialize(self, fmus, by_name, logger):
-        for name in self.overrides:
+    def _initialize(self, fmus, by_name, logger, overrides):
+        for name in overrides:
             component = name.split(".", 1)[0]
             if component not in by_name or "." not in name:
                 raise MasterError(f"--set {name}: no component {component!r} (components: {', '.join(by_name)})")
@@ -338,7 +376,7 @@ class Master:
             fmu.slave.setupExperiment(startTime=0.0)
             for name, (_, value) in fmu.spec.parameters.items():
                 fmu.set_value(name, value, f"parameter set of {fmu.name}")
-            for name, value in self.overrides.items():
+            for name, value in overrides.items():
                 component, variable = name.split(".", 1)
                 if component == fmu.name:
                     fmu.set_value(variable, value, f"--set {name}")

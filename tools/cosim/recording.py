@@ -22,6 +22,14 @@ STATUS_RUNNING = "running"  # in summary.json while the run goes on; left there 
 
 BLOCK_ROWS = 2000  # rows per flushed block: 1 s of flight at 2 kHz
 KEEP_ROWS = 20_000  # rows kept in memory at full resolution (10 s at 2 kHz, ~8 MB), for the figures
+CSV_FORMAT = "%.17g"  # every double back to its bits
+
+
+def save_csv(path: Path, columns: list, data: np.ndarray):
+    """A result.csv of rows held in memory, the same to the byte as the Recorder writes it."""
+    with open(path, "w") as file:
+        file.write(",".join(columns) + "\n")
+        np.savetxt(file, data, delimiter=",", fmt=CSV_FORMAT)
 
 
 @dataclass
@@ -69,7 +77,7 @@ class Recorder:
         block = np.array(self.pending, dtype=float)
         self.pending = []
         if self.file is not None:
-            np.savetxt(self.file, block, delimiter=",", fmt="%.17g")
+            np.savetxt(self.file, block, delimiter=",", fmt=CSV_FORMAT)
             self.file.flush()
         for observer in self.observers:
             observer.add(block)

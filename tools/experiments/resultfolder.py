@@ -23,31 +23,47 @@ class FolderError(Exception):
     """The result folder cannot be used; the message names it."""
 
 
+def checked_out(out: Path | str) -> Path:
+    """The --out folder as a Path; a FolderError for one that is no folder of its own, or whose path
+    the FMUs extracted inside it cannot take."""
+    bare = not str(out).strip() or Path(out).name in ("", ".", "..")
+    if bare or Path(out).resolve() == Path(out).resolve().parent:
+        raise FolderError(f"--out {str(out)!r}: give a folder of its own for the results")
+    unsafe = sorted(set(re.sub(r"[A-Za-z0-9._~/ +,=@-]", "", str(Path(out).absolute()))))
+    if unsafe:  # the FMUs are extracted inside it, and pythonfmu cannot take such a folder
+        raise FolderError(
+            f"--out {str(out)!r}: the path has {''.join(unsafe)!r}, which the FMUs' resource "
+            f"URIs cannot carry; use letters, digits and . _ - + , = @ ~ / and spaces"
+        )
+    if Path(out).is_symlink():
+        raise FolderError(f"{out}: is a symbolic link; give the folder itself")
+    if Path(out).exists() and not Path(out).is_dir():
+        raise FolderError(f"{out}: exists and is not a folder")
+    return Path(out)
+
+
+def foreign_file(folder: Path, ours) -> str | None:
+    """The first file or folder in `folder` whose name is not one of `ours`, else None."""
+    if not folder.is_dir():
+        return None
+    return next(iter(sorted(p.name for p in folder.iterdir() if p.name not in ours)), None)
+
+
 class ResultFolder:
     """`with ResultFolder(out, outputs) as folder:` write into folder.path, temporary files into
     folder.work, then folder.commit() (or folder.discard() for a run refused before time 0)."""
 
     def __init__(self, out: Path, outputs: tuple):
-        bare = not str(out).strip() or Path(out).name in ("", ".", "..")
-        if bare or Path(out).resolve() == Path(out).resolve().parent:
-            raise FolderError(f"--out {str(out)!r}: give a folder of its own for the run's results")
-        unsafe = sorted(set(re.sub(r"[A-Za-z0-9._~/ +,=@-]", "", str(Path(out).absolute()))))
-        if unsafe:  # the FMUs are extracted inside it, and pythonfmu cannot take such a folder
-            raise FolderError(
-                f"--out {str(out)!r}: the path has {''.join(unsafe)!r}, which the FMUs' resource "
-                f"URIs cannot carry; use letters, digits and . _ - + , = @ ~ / and spaces"
-            )
-        self.out, self.outputs = Path(out), set(outputs)
+        self.out, self.outputs = checked_out(out), set(outputs)
         self.path = self.out.with_name(self.out.name + ".partial")
         self.work = (self.path / ".work").absolute()  # fmpy makes file URIs of the paths in it
-        self.lock_path = self.out.with_name(f".{self.out.name}.lock")
-        self.lock = None
+        self.lock = FolderLock(self.out)
 
     def __enter__(self):
         try:
             self._check_out()
             self.out.parent.mkdir(parents=True, exist_ok=True)
-            self._lock()
+            self.lock.acquire()
         except OSError as error:
             raise FolderError(f"{self.out}: cannot write there ({error.strerror})") from None
         try:
@@ -57,22 +73,18 @@ class ResultFolder:
                 print(f"fwmav: {self.path} was left by a run that did not finish; moved to {aside}", file=sys.stderr)
             self.work.mkdir(parents=True)
         except OSError as error:
-            self._release()
+            self.lock.release()
             raise FolderError(f"{self.out}: cannot write there ({error.strerror})") from None
         return self
 
     def _check_out(self):
-        if self.out.is_symlink():
-            raise FolderError(f"{self.out}: is a symbolic link; give the folder itself")
-        if self.out.exists() and not self.out.is_dir():
-            raise FolderError(f"{self.out}: exists and is not a folder")
-        if self.out.is_dir():
-            foreign = sorted(p.name for p in self.out.iterdir() if p.name not in self.outputs)
-            if foreign:
-                raise FolderError(
-                    f"{self.out}: holds {foreign[0]!r}, which is not a result of fwmav run; "
-                    f"give another --out (a run replaces its folder whole)"
-                )
+        checked_out(self.out)
+        foreign = foreign_file(self.out, self.outputs)
+        if foreign:
+            raise FolderError(
+                f"{self.out}: holds {foreign!r}, which is not a result of fwmav run; "
+                f"give another --out (a run replaces its folder whole)"
+            )
 
     def commit(self, beside: str | None = None) -> Path:
         """Put the finished run in the place of OUT/ (the old one is removed only after that); or, if
@@ -97,15 +109,23 @@ class ResultFolder:
     def __exit__(self, kind, error, trace):
         if self.path.exists():  # not committed: a crash; keep what it wrote
             shutil.rmtree(self.work, ignore_errors=True)
-        self._release()
+        self.lock.release()
         return False
 
-    def _lock(self):
+
+class FolderLock:
+    """The lock file `.OUT.lock` beside a folder OUT, held while one process writes OUT (flock: the
+    kernel releases it when the process dies)."""
+
+    def __init__(self, out: Path):
+        self.out, self.path, self.file = out, out.with_name(f".{out.name}.lock"), None
+
+    def acquire(self):
         """Take the lock file, or raise FolderError naming the run that holds it. A lock file is
         removed by its holder when it is done, so after taking it, check it is still the one at
         the path (else another run removed it meanwhile: take the new one)."""
         while True:
-            lock = open(self.lock_path, "a+")
+            lock = open(self.path, "a+")
             try:
                 fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
@@ -116,7 +136,7 @@ class ResultFolder:
                     f"{self.out}: another run (pid {owner}) is writing it; wait for it to end or give another --out"
                 ) from None
             try:
-                if os.stat(self.lock_path).st_ino == os.fstat(lock.fileno()).st_ino:
+                if os.stat(self.path).st_ino == os.fstat(lock.fileno()).st_ino:
                     break
             except FileNotFoundError:
                 pass
@@ -124,13 +144,13 @@ class ResultFolder:
         lock.truncate(0)
         lock.write(str(os.getpid()))
         lock.flush()
-        self.lock = lock
+        self.file = lock
 
-    def _release(self):
-        if self.lock is not None:
-            self.lock_path.unlink(missing_ok=True)  # while still holding it; see _lock
-            self.lock.close()  # closing the file releases the flock
-            self.lock = None
+    def release(self):
+        if self.file is not None:
+            self.path.unlink(missing_ok=True)  # while still holding it; see acquire
+            self.file.close()  # closing the file releases the flock
+            self.file = None
 
 
 def _free_name(out: Path, kind: str) -> Path:

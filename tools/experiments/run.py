@@ -156,7 +156,7 @@ def run(
             if stop is None:
                 raise RunError(f"{archive}: no stop time (give --stop-time)")
             schedule(system, base_step).ticks(stop)
-            _check_parameters(archive, system, overrides)
+            check_parameters(archive, system, overrides)
         except (SspError, MasterError, RunError) as error:
             folder.discard()
             raise _naming(error, archive) from None
@@ -191,14 +191,10 @@ def run(
             result.status = STATUS_INTERRUPTED  # an FMU that the second signal stopped fails
         if progress:
             _progress_bar(result.end_time / stop, done=True)
-        summary.update(summarize(result, figures))
+        fields, rows = analyse(result, figures, system, folder.path / "result.csv")
+        summary.update(fields)
         if result.status == STATUS_INTERRUPTED:
             summary["signal"] = request.name
-        # an archive that binds no frequency flies with the Actuation FMU's default, RoboBee's
-        wingbeat_hz = _parameter(system, "actuation", "frequency", robobee()["actuation"]["frequency"])
-        window = flight_window(figures.longest_stretch(), figures.row_interval(), wingbeat_hz)
-        rows = window_rows(result, window, folder.path / "result.csv")
-        summary.update(oscillation(rows, result.columns, wingbeat_hz))
         if scenario is None:
             summary["robot"] = system.robot or "unknown"
         _write_json(folder.path / "summary.json", summary)
@@ -206,12 +202,24 @@ def run(
 
         with np.errstate(over="ignore", invalid="ignore"):  # a diverged flight is drawn as it is
             plot(result, summary, folder.path / "figure.png")
-            plot_wingbeats(rows, result.columns, summary, wingbeat_hz, folder.path / "wingbeats.png")
+            plot_wingbeats(rows, result.columns, summary, summary["wingbeat_hz"], folder.path / "wingbeats.png")
         # a flight that did not end on its own never takes the place of an earlier result
         out = folder.commit(
             beside=summary["status"] if summary["status"] in (STATUS_INTERRUPTED, STATUS_ERROR) else None
         )
     return summary, out
+
+
+def analyse(result, figures: FlightFigures, system, csv_path: Path | None = None) -> tuple[dict, np.ndarray]:
+    """The summary's fields of a flight (tools.analysis.metrics and the wingbeat oscillation) and the
+    rows of its wingbeat window, read back from `csv_path` where the recorder kept every n-th row."""
+    fields = summarize(result, figures)
+    # an archive that binds no frequency flies with the Actuation FMU's default, RoboBee's
+    wingbeat_hz = _parameter(system, "actuation", "frequency", robobee()["actuation"]["frequency"])
+    window = flight_window(figures.longest_stretch(), figures.row_interval(), wingbeat_hz)
+    rows = window_rows(result, window, csv_path)
+    fields.update(oscillation(rows, result.columns, wingbeat_hz))
+    return fields, rows
 
 
 def _naming(error, archive):
@@ -254,7 +262,7 @@ def _run_elsewhere(host, archive, system, workdir, stop, overrides, recorder, re
     return hosts.run_libcosim(archive, system, stop, STOP_SIGNALS, bar, recorder, request)
 
 
-def _check_parameters(archive, system, overrides):
+def check_parameters(archive, system, overrides: dict[str, float] | None, what: str = "--set"):
     """Refuse a bad or unknown parameter before any host starts: each registered component's model
     is built from its values, so that its own cross-checks run too. Other hosts do not pass on our
     FMUs' refusal, and each would word an unknown name its own way."""
@@ -262,9 +270,9 @@ def _check_parameters(archive, system, overrides):
     for key in overrides or {}:
         component, _, name = key.partition(".")
         if component not in components:
-            raise RunError(f"--set {key}: no component {component!r} (components: {', '.join(components)})")
+            raise RunError(f"{what} {key}: no component {component!r} (components: {', '.join(components)})")
         if name not in components[component].parameters:
-            raise RunError(f"--set {key}: component {component} has no parameter {name!r} in its parameter set")
+            raise RunError(f"{what} {key}: component {component} has no parameter {name!r} in its parameter set")
     for component in system.components:
         if component.name not in REGISTRY:  # a part of someone else's archive: its FMU checks
             continue

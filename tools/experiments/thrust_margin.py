@@ -8,15 +8,16 @@ With `flapping`, it repeats `beeplus-hover-flapping`, whose wings' lift grows as
 a_max_i = sqrt(margin) x the hover amplitude (as `components.robots.with_flapping_wings`).
 Each margin is flown with both of the driver's saturation modes (plain clipping, as a simple
 driver does, and keeping the torques first). Each flight reports how long it lasted, how
-much of its airborne time the actuation was saturated, and how it ended (a fall, with its time,
-or a robot that never rose from the table, are reported as such: tools/experiments/run.py); table.csv,
-summary.json and figure.png go to the result folder.
+much of its airborne time the actuation was saturated, and how it ended.
+
+The experiment is a campaign (tools/campaign/): its spec, a grid over the saturation mode and
+the margin, is `spec_text()`; the default ones ship as ssp/campaigns/thrust-margin*.toml. table.csv
+and figure.png go to the campaign's folder beside runs.parquet, and every flight's result.csv
+to runs/<id>/.
 """
 
 import csv
-import json
 import math
-import sys
 from math import sqrt
 from pathlib import Path
 
@@ -24,12 +25,25 @@ import numpy as np
 
 from fwmav.components.actuation import SATURATE_CLIP, SATURATE_KEEP_TORQUE
 from fwmav.components.plant import G
-from fwmav.tools.experiments.run import run
 from fwmav.tools.experiments.scenarios import SCENARIOS
 
 MARGINS = (1.02, 1.03, 1.04, 1.05, 1.1, 1.2, 1.3, 1.5, 2.0)  # maximum lift / weight
 SCENARIO = "beeplus-hover"
 MODES = {SATURATE_CLIP: "clip", SATURATE_KEEP_TORQUE: "keep torque"}
+TABLE = {  # table.csv's column -> the run's field
+    "saturation": "saturation",
+    "margin": "margin",
+    "status": "status",
+    "end_time_s": "end_time",
+    "airborne_time_s": "airborne_time_s",
+    "fell_at_s": "fell_at_s",
+    "saturated_fraction": "saturated_fraction",
+    "max_horizontal_error_m": "max_horizontal_error_m",
+    "max_altitude_error_m": "max_altitude_error_m",
+    "max_roll_deg": "max_roll_deg",
+    "max_pitch_deg": "max_pitch_deg",
+    "reason": "reason",
+}
 
 
 def overrides_for(margin, flapping=False):
@@ -39,56 +53,59 @@ def overrides_for(margin, flapping=False):
     return {f"actuation.a_max{i}": (sqrt(margin) if flapping else margin) * hover for i in (1, 2, 3, 4)}
 
 
-def experiment(out, margins=MARGINS, build_dir="build", flapping=False):
-    """Fly every margin; write the table, summary and figure into `out`; return the rows."""
+def spec_text(margins=MARGINS, flapping=False) -> str:
+    """The campaign spec of the experiment (TOML)."""
     for margin in margins:
         if not (math.isfinite(margin) and margin > 0):
             raise ValueError(f"--margins {margin:g}: the maximum lift must be a finite positive multiple of the weight")
     if len(set(margins)) != len(margins):
         raise ValueError(f"--margins {' '.join(f'{m:g}' for m in margins)}: a margin is given twice")
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    scenario = f"{SCENARIO}-flapping" if flapping else SCENARIO
-    rows = []
-    for mode, margin in ((mode, margin) for mode in MODES for margin in margins):
-        summary, _ = run(
-            scenario,
-            out=out / f"{MODES[mode].replace(' ', '-')}-{margin:g}",
-            build_dir=build_dir,
-            overrides={**overrides_for(margin, flapping), "actuation.saturation_mode": mode},
-        )
-        rows.append(
-            {
-                "saturation": MODES[mode],
-                "margin": margin,
-                "status": summary["status"],
-                "signal": summary["signal"],
-                "end_time_s": summary["end_time"],
-                "airborne_time_s": summary["airborne_time_s"],
-                "fell_at_s": summary["fell_at_s"],
-                "saturated_fraction": summary["saturated_fraction"],
-                "max_horizontal_error_m": summary["max_horizontal_error_m"],
-                "max_altitude_error_m": summary["max_altitude_error_m"],
-                "max_roll_deg": summary["max_roll_deg"],
-                "max_pitch_deg": summary["max_pitch_deg"],
-                "reason": summary["reason"],
-            }
-        )
+    limits = [overrides_for(m, flapping) for m in margins]
+    lines = [
+        f"# {'beeplus-hover-flapping' if flapping else SCENARIO} over a range of maximum lift / weight, with both",
+        "# saturation modes (tools/experiments/thrust_margin.py writes this; python -m fwmav.tools.ssp.generate)",
+        f'target = "{SCENARIO}{"-flapping" if flapping else ""}"',
+        'mocap_seed = "scenario"',
+        "",
+        "[grid.saturation]",
+        f"saturation = [{', '.join(repr(name).replace(chr(39), chr(34)) for name in MODES.values())}]",
+        f'"actuation.saturation_mode" = [{", ".join(str(mode) for mode in MODES)}]',
+        "",
+        "[grid.margin]",
+        f"margin = [{', '.join(repr(float(m)) for m in margins)}]",
+    ]
+    for name in limits[0]:
+        lines.append(f'"{name}" = [{", ".join(repr(limit[name]) for limit in limits)}]')
+    return "\n".join(lines) + "\n"
+
+
+def experiment(out, margins=MARGINS, build_dir="build", flapping=False, workers=None):
+    """Fly every margin as a campaign into `out`; write table.csv and figure.png; return
+    (the campaign's summary, the table's rows)."""
+    from fwmav.tools.campaign.execute import campaign
+    from fwmav.tools.campaign.spec import parse_spec
+
+    name = f"thrust-margin{'-flapping' if flapping else ''}"
+    spec = parse_spec(spec_text(margins, flapping), Path(f"{name}.toml"))
+    summary, out = campaign(
+        spec, out, workers=workers, keep="all", build_dir=build_dir, extra_outputs=("table.csv", "figure.png")
+    )
+    import pyarrow.parquet as pq
+
+    runs = pq.read_table(out / "runs.parquet").to_pylist()
+    rows = [{column: run.get(field) for column, field in TABLE.items()} for run in runs]
+    for row in rows:
         print(
-            f"{MODES[mode]:<11} margin {margin:5.2f}: {summary['status']:<14} {summary['end_time']:6.3f} s, airborne "
-            f"{summary['airborne_time_s']:6.3f} s, saturated {_percent(summary['saturated_fraction'])}, "
-            f"horizontal error {_mm(summary['max_horizontal_error_m'])}; {summary['reason']}"
+            f"{row['saturation']:<11} margin {row['margin']:5.2f}: {row['status']:<14} {row['end_time_s']:6.3f} s, "
+            f"airborne {row['airborne_time_s']:6.3f} s, saturated {_percent(row['saturated_fraction'])}, "
+            f"horizontal error {_mm(row['max_horizontal_error_m'])}; {row['reason']}"
         )
-        if summary["status"] == "interrupted":  # Ctrl-C stops the experiment, not only this flight
-            print(f"fwmav: thrust-margin interrupted: {len(rows)} flights in the table", file=sys.stderr)
-            break
     with open(out / "table.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer = csv.DictWriter(f, fieldnames=list(TABLE))
         writer.writeheader()
         writer.writerows(rows)
-    (out / "summary.json").write_text(json.dumps({"scenario": scenario, "flights": rows}, indent=2) + "\n")
-    _plot(rows, scenario, out / "figure.png")
-    return rows
+    _plot(rows, spec.target, out / "figure.png")
+    return summary, rows
 
 
 def _percent(x):

@@ -1,0 +1,283 @@
+"""Campaigns on real Dask clusters: a LocalCluster of worker processes, and `dask scheduler` with
+`dask worker` processes; the same table whatever flies it, and nothing lost to a kill."""
+
+import json
+import os
+import signal
+import socket
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import psutil
+import pyarrow.parquet as pq
+import pytest
+
+from fwmav.tools.campaign.execute import campaign
+from fwmav.tools.campaign.spec import MAX_RUNS, parse_spec
+from fwmav.tools.cli import main
+from fwmav.tools.cosim.master import Master
+from fwmav.tools.experiments.run import run
+from fwmav.tools.experiments.scenarios import SCENARIOS
+from fwmav.tools.ssp.structure import open_system
+
+SPEC = """
+target = "robobee-hover"
+stop_time = 2.0
+seed = 11
+runs = 3
+
+[grid]
+"actuation.saturation_mode" = [0, 1]
+
+[random]
+"plant.m" = {distribution = "normal", mean = 1.0, std = 0.03, relative = true, low = 0.9, high = 1.1}
+"mocap.sigma_r" = {distribution = "uniform", low = 0.0, high = 2e-4}
+"""
+MACHINE = {"worker", "wall_time_s", "realtime_factor", "task_time_s"}  # what differs from run to run
+
+
+def table(out):
+    """runs.parquet without the columns that name the machine's speed and worker."""
+    return [
+        {k: v for k, v in row.items() if k not in MACHINE} for row in pq.read_table(out / "runs.parquet").to_pylist()
+    ]
+
+
+def write_spec(folder, text=SPEC, name="spec.toml"):
+    path = Path(folder) / name
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory, build_dir):
+    """The spec flown on a 1-worker LocalCluster."""
+    folder = tmp_path_factory.mktemp("reference")
+    summary, out = campaign(write_spec(folder), folder / "out", workers=1, build_dir=build_dir)
+    assert summary["status"] == "completed" and summary["counts"] == {"completed": 6}
+    return table(out)
+
+
+# -- the spec: draws, determinism, refusals -----------------------------------------------
+
+
+def test_each_run_draws_from_its_own_seed_sequence_whatever_the_count():
+    nominal = {"plant.m": 7.5e-5, "mocap.sigma_r": 1e-4}
+    spec = parse_spec(SPEC, Path("s.toml"))
+    runs = spec.runs(nominal)
+    assert [r.id for r in runs] == list(range(6)) and spec.size == 6
+    assert [r.values["actuation.saturation_mode"] for r in runs] == [0, 0, 0, 1, 1, 1]
+    more = parse_spec(SPEC.replace("runs = 3", "runs = 5"), Path("s.toml")).runs(nominal)
+    assert more[:3] == runs[:3]  # run i's values do not depend on how many runs follow
+    assert len({r.seed for r in runs}) == 6 and all(0 <= r.seed < 2**31 for r in runs)
+    masses = np.array([r.values["plant.m"] for r in more]) / 7.5e-5
+    assert np.all((0.9 <= masses) & (masses <= 1.1)) and len(set(masses)) == len(masses)
+    assert runs[0].overrides["mocap.seed"] == runs[0].seed
+    other = parse_spec(SPEC.replace("seed = 11", "seed = 12"), Path("s.toml")).runs(nominal)
+    assert [r.seed for r in other] != [r.seed for r in runs]
+
+
+def test_a_lognormal_draw_has_its_median_and_a_normal_its_mean():
+    spec = parse_spec(
+        'target = "robobee-hover"\nruns = 4000\n[random]\n'
+        '"plant.m" = {distribution = "lognormal", median = 2.0, sigma = 0.1}\n'
+        '"plant.J11" = {distribution = "normal", mean = 3.0, std = 0.5}\n',
+        Path("s.toml"),
+    )
+    runs = spec.runs({})
+    m = np.array([r.values["plant.m"] for r in runs])
+    j = np.array([r.values["plant.J11"] for r in runs])
+    assert abs(np.median(m) - 2.0) < 0.02 and abs(np.std(np.log(m)) - 0.1) < 0.005
+    assert abs(j.mean() - 3.0) < 0.03 and abs(j.std() - 0.5) < 0.02
+
+
+REFUSALS = {
+    "an unknown key": ("colour = 1", "unknown key 'colour'"),
+    "an unknown component": ('[grid]\n"rotor.kf" = [1.0]', "rotor.kf: no component 'rotor'"),
+    "an unknown parameter": ('[grid]\n"plant.lift" = [1.0]', "plant.lift: component plant has no parameter 'lift'"),
+    "a distribution without its arguments": (
+        '[random]\n"plant.m" = {distribution = "normal", mean = 1.0}',
+        "random.plant.m: a normal distribution needs std",
+    ),
+    "a distribution with a wrong argument": (
+        '[random]\n"plant.m" = {distribution = "uniform", low = 1.0, high = 2.0, mean = 1.5}',
+        "random.plant.m: a uniform distribution takes no 'mean'",
+    ),
+    "an unknown distribution": ('[random]\n"plant.m" = {distribution = "cauchy"}', "random.plant.m: give distribution"),
+    "a grid value outside the range": ('[grid]\n"plant.m" = [7.5e-5, -1.0]', "grid.plant.m: plant.m = -1.0"),
+    "a draw that reaches outside the range": (
+        '[random]\n"plant.m" = {distribution = "normal", mean = 7.5e-5, std = 1e-5}',
+        "random.plant.m: the normal reaches -inf, outside the parameter's range",
+    ),
+    "a count of zero": ("runs = 0", "runs = 0: must be a positive whole number"),
+    "a count that is not whole": ("runs = 2.5", "runs = 2.5: must be a positive whole number"),
+    "more than a million runs": (
+        f'runs = {MAX_RUNS // 2}\n[grid]\n"actuation.saturation_mode" = [0, 1, 0]',
+        f"{3 * (MAX_RUNS // 2)} runs, more than {MAX_RUNS}: give --force",
+    ),
+    "an Integer drawn at random": (
+        '[random]\n"actuation.saturation_mode" = {distribution = "uniform", low = 0.0, high = 1.0}',
+        "saturation_mode is an Integer; vary it in [grid]",
+    ),
+    "a seed varied with per-run seeds": ('[grid]\n"mocap.seed" = [1, 2]', "mocap.seed varies in the spec"),
+    "not TOML": ("runs = = 3", "not a TOML file"),
+}
+
+
+@pytest.mark.parametrize("case", REFUSALS, ids=list(REFUSALS))
+def test_a_bad_spec_is_refused_by_name_before_any_worker_starts(tmp_path, build_dir, capsys, case):
+    text, message = REFUSALS[case]
+    spec = write_spec(tmp_path, f'target = "robobee-hover"\nstop_time = 1.0\n{text}\n')
+    out = tmp_path / "out"
+    assert main(["campaign", str(spec), "--out", str(out), "--build", str(build_dir), "--workers", "1"]) == 1
+    err = capsys.readouterr().err
+    assert message in err and str(spec) in err and len(err.strip().splitlines()) == 1, err
+    assert not out.exists()  # refused before its first run: nothing written
+
+
+def test_a_scheduler_that_does_not_answer_is_named_with_the_time_waited(tmp_path, build_dir, capsys):
+    with socket.socket() as s:  # a port nothing listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    args = ["campaign", str(write_spec(tmp_path)), "--out", str(tmp_path / "out"), "--build", str(build_dir)]
+    started = time.monotonic()
+    assert main([*args, "--scheduler", address, "--timeout", "2"]) == 1
+    assert 2 <= time.monotonic() - started < 30
+    err = capsys.readouterr().err
+    assert f"--scheduler {address}: no Dask scheduler answered within 2 s" in err
+    runs = sqlite3.connect(tmp_path / "out" / "runs.sqlite").execute("SELECT count(*) FROM runs").fetchone()
+    assert runs == (0,)
+
+
+def test_a_folder_of_another_campaign_is_refused(tmp_path, build_dir, reference, capsys):
+    spec = write_spec(tmp_path, SPEC.replace("stop_time = 2.0", "stop_time = 0.01").replace("runs = 3", "runs = 1"))
+    assert (
+        main(["campaign", str(spec), "--out", str(tmp_path / "out"), "--build", str(build_dir), "--workers", "1"]) == 0
+    )
+    other = write_spec(tmp_path, SPEC.replace("stop_time = 2.0", "stop_time = 0.02"), "other.toml")
+    assert main(["campaign", str(other), "--out", str(tmp_path / "out"), "--build", str(build_dir)]) == 1
+    assert "holds the runs of another spec" in capsys.readouterr().err
+    assert len(table(tmp_path / "out")) == 2
+
+
+# -- a worker reuses its FMUs -------------------------------------------------------------
+
+
+def test_a_reset_rig_flies_as_a_fresh_one_to_the_bit(tmp_path, build_dir):
+    system = open_system(build_dir / "ssp" / "robobee-hover.ssp", tmp_path / "system")
+    fresh = Master(system, tmp_path / "a", overrides={"mocap.seed": 5}).run(0.5)
+    with Master(system, tmp_path / "b") as master:
+        master.fly(0.5, overrides={"mocap.seed": 9, "plant.m": 8e-5})
+        again = master.fly(0.5, overrides={"mocap.seed": 5})
+    assert np.array_equal(fresh.data, again.data) and fresh.data.shape == again.data.shape == (1001, 47)
+
+
+# -- the same table, whatever flies it ----------------------------------------------------
+
+
+@pytest.mark.slow
+def test_two_workers_give_the_table_of_one_and_of_the_runs_flown_one_by_one(tmp_path, build_dir, reference):
+    summary, out = campaign(write_spec(tmp_path), tmp_path / "two", workers=2, build_dir=build_dir, keep="all")
+    assert table(out) == reference
+    assert len({row["worker"] for row in pq.read_table(out / "runs.parquet").to_pylist()}) == 2
+    spec = parse_spec(SPEC, tmp_path / "spec.toml")
+    nominal = {"plant.m": SCENARIOS["robobee-hover"].parameters()["plant"]["m"]}  # for the relative draw
+    for row, drawn in zip(reference, spec.runs(nominal)):
+        alone, folder = run("robobee-hover", tmp_path / f"alone-{row['id']}", 2.0, drawn.overrides, build_dir)
+        assert {k: alone[k] for k in row if k in alone and k not in MACHINE} == {
+            k: row[k] for k in row if k in alone and k not in MACHINE
+        }
+        assert (out / "runs" / str(row["id"]) / "result.csv").read_bytes() == (folder / "result.csv").read_bytes()
+    assert summary["metrics"]["max_horizontal_error_m"]["runs"] == 6
+    assert (out / "campaign.png").stat().st_size > 0
+
+
+def dask_process(*argv, log):
+    return subprocess.Popen(
+        [sys.executable, "-m", "distributed.cli.dask_" + argv[0], *argv[1:]],
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+
+
+def wait_for_rows(store, count, process, timeout=120):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        assert process.poll() is None, "the campaign ended before it was stopped"
+        try:
+            if sqlite3.connect(store).execute("SELECT count(*) FROM runs").fetchone()[0] >= count:
+                return
+        except sqlite3.Error:
+            pass
+        time.sleep(0.1)
+    raise AssertionError(f"{store}: fewer than {count} runs after {timeout} s")
+
+
+@pytest.mark.slow
+def test_an_existing_cluster_flies_the_same_table_and_survives_a_killed_worker(tmp_path, build_dir, reference):
+    log = open(tmp_path / "dask.log", "w")
+    scheduler_file = tmp_path / "scheduler.json"
+    processes = [dask_process("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                              "--scheduler-file", str(scheduler_file), log=log)]  # fmt: skip
+    try:
+        deadline = time.monotonic() + 60
+        while not scheduler_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        address = json.loads(scheduler_file.read_text())["address"]
+        for i in range(2):
+            processes.append(dask_process("worker", address, "--nthreads", "1", "--no-dashboard",
+                                          "--local-directory", str(tmp_path / f"w{i}"), log=log))  # fmt: skip
+        command = subprocess.Popen(
+            [sys.executable, "-m", "fwmav.tools.cli", "campaign", str(write_spec(tmp_path)), "--out",
+             str(tmp_path / "out"), "--scheduler", address, "--build", str(build_dir)],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )  # fmt: skip
+        wait_for_rows(tmp_path / "out" / "runs.sqlite", 1, command)
+        flying = psutil.Process(processes[1].pid).children()  # the nanny's worker process
+        assert flying
+        for worker in flying:
+            worker.kill()
+        stdout, stderr = command.communicate(timeout=300)
+        assert command.returncode == 0, stderr
+        assert table(tmp_path / "out") == reference
+    finally:
+        for process in processes:
+            os.killpg(process.pid, signal.SIGTERM)
+        for process in processes:
+            process.wait(timeout=60)
+        log.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL], ids=["ctrl-c", "kill-9"])
+def test_a_stopped_campaign_keeps_its_runs_and_the_same_command_completes_it(tmp_path, build_dir, reference, how):
+    spec = write_spec(tmp_path)
+    argv = [sys.executable, "-m", "fwmav.tools.cli", "campaign", str(spec), "--out", str(tmp_path / "out"),
+            "--workers", "2", "--build", str(build_dir)]  # fmt: skip
+    command = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    wait_for_rows(tmp_path / "out" / "runs.sqlite", 2, command)
+    workers = psutil.Process(command.pid).children(recursive=True)
+    os.killpg(command.pid, how)  # as a terminal's Ctrl-C does: the whole process group
+    _, stderr = command.communicate(timeout=120)
+    assert command.returncode == (130 if how == signal.SIGINT else -9)
+    psutil.wait_procs(workers, timeout=30)
+    assert not [w for w in workers if w.is_running() and w.status() != psutil.STATUS_ZOMBIE]
+    kept = sqlite3.connect(tmp_path / "out" / "runs.sqlite").execute("SELECT count(*) FROM runs").fetchone()[0]
+    assert 2 <= kept < 6
+    if how == signal.SIGINT:
+        assert "campaign interrupted: stopped by SIGINT" in stderr
+        summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+        assert summary["status"] == "interrupted" and sum(summary["counts"].values()) == kept
+        by_id = {row["id"]: row for row in reference}
+        assert [row for row in table(tmp_path / "out")] == [by_id[row["id"]] for row in table(tmp_path / "out")]
+        assert len(table(tmp_path / "out")) == kept
+    again = subprocess.run(argv, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert f"6 runs (6 completed); {6 - kept} flown now" in again.stdout
+    assert table(tmp_path / "out") == reference

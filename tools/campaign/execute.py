@@ -1,0 +1,331 @@
+"""`fwmav campaign SPEC.toml`: many flights on a Dask cluster, each run recorded as it finishes.
+
+The spec is read and every run's values drawn and checked before any worker starts. Then a
+Dask LocalCluster of worker processes (one thread each: a Python FMU holds the GIL) or an
+existing cluster (`--scheduler`) flies one task per run (tools/campaign/worker.py). Each finished
+run is committed to OUT/runs.sqlite at once (tools/campaign/store.py); at the end, and whenever
+the command stops, OUT/runs.parquet, summary.json and campaign.png are written from it. The same
+command on the same folder flies only the runs it lacks. A worker that dies has its run flown
+once more (Dask's `allowed-failures`), then the run is recorded as an error. Ctrl-C, SIGTERM and
+SIGHUP stop the campaign at once: the runs in flight are lost, every finished one is kept.
+"""
+
+import hashlib
+import logging
+import math
+import os
+import shutil
+import signal
+import threading
+import time
+import uuid
+from contextlib import contextmanager
+from pathlib import Path
+
+from fwmav.components.registry import REGISTRY
+from fwmav.tools.campaign import CampaignError
+from fwmav.tools.campaign.report import Progress, plot_campaign, summarize_campaign, write_json
+from fwmav.tools.campaign.spec import CampaignSpec, SpecError, read_spec
+from fwmav.tools.campaign.store import Store
+from fwmav.tools.campaign.worker import fly
+from fwmav.tools.cosim.interrupt import EXIT_CODES as SIGNAL_EXIT_CODES
+from fwmav.tools.cosim.interrupt import stop_on_signals
+from fwmav.tools.cosim.master import MasterError, schedule
+from fwmav.tools.cosim.recording import STATUS_COMPLETED, STATUS_ERROR, STATUS_INTERRUPTED, STATUS_RUNNING
+from fwmav.tools.experiments.resultfolder import FolderError, FolderLock, checked_out, foreign_file
+from fwmav.tools.experiments.run import RunError, check_parameters, resolve
+from fwmav.tools.ssp import SspError
+from fwmav.tools.ssp.structure import open_system
+
+KEEP = ("none", "failed", "all")
+ALLOWED_FAILURES = 1  # a run whose worker died is flown once more, then recorded as an error
+FILES = ("campaign.toml", "runs.sqlite", "runs.sqlite-wal", "runs.sqlite-shm", "runs.parquet", "summary.json")
+OUTPUTS = (*FILES, "campaign.png", "runs", ".work")
+
+
+def campaign(
+    spec: CampaignSpec | Path | str,
+    out: Path | str | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    keep: str = "failed",
+    force: bool = False,
+    build_dir: Path | str = "build",
+    timeout: float = 10.0,
+    extra_outputs: tuple = (),
+) -> tuple[dict, Path]:
+    """Fly the spec's runs that OUT lacks; return (summary.json's dict, OUT). OUT defaults to
+    results/<spec's name>/. Raises SpecError, CampaignError, RunError, SspError, MasterError or
+    FolderError, naming what is wrong, before any worker starts."""
+    spec = spec if isinstance(spec, CampaignSpec) else read_spec(spec, force)
+    if keep not in KEEP:
+        raise CampaignError(f"--keep {keep!r}: one of {', '.join(KEEP)}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise CampaignError(f"--workers {workers!r}: must be a positive whole number")
+    if workers is not None and scheduler:
+        raise CampaignError("--workers: an existing cluster (--scheduler) has the workers it has")
+    if not (isinstance(timeout, (int, float)) and math.isfinite(timeout) and timeout > 0):
+        raise CampaignError(f"--timeout {timeout!r}: must be a finite number of seconds > 0")
+    archive, _ = resolve(spec.target, build_dir)
+    out = checked_out(out if out is not None else Path("results") / spec.path.stem)
+    foreign = foreign_file(out, OUTPUTS + tuple(extra_outputs))
+    if foreign:
+        raise FolderError(f"{out}: holds {foreign!r}, which is not a campaign's; give another --out")
+    created = not out.exists()
+    out.mkdir(parents=True, exist_ok=True)
+    lock = FolderLock(out)
+    lock.acquire()
+    work = (out / ".work").absolute()
+    store = None
+    try:
+        shutil.rmtree(work, ignore_errors=True)
+        try:
+            system = open_system(archive, work / "system")
+            stop = spec.stop_time if spec.stop_time is not None else system.stop_time
+            if stop is None:
+                raise SpecError(f"{spec.path}: stop_time: {archive} has none; give one")
+            schedule(system).ticks(stop)
+        except (SspError, MasterError) as error:
+            raise CampaignError(f"{spec.path}: {archive}: {error}") from None
+        runs = check_runs(spec, archive, system)
+        store = Store(out / "runs.sqlite", spec.text, hashlib.sha256(archive.read_bytes()).hexdigest())
+        return _fly_campaign(spec, archive, system, stop, runs, store, out, workers, scheduler, keep, timeout)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+        if store is not None:
+            store.close()
+        elif created:  # refused before its first run: nothing of it stays
+            shutil.rmtree(out, ignore_errors=True)
+        lock.release()
+
+
+def check_runs(spec: CampaignSpec, archive: Path, system) -> list:
+    """Every run of the spec, each checked: the varied names exist, the grid's values and the
+    distributions' supports lie in the parameters' ranges, and every run's values build every model."""
+    components = {c.name: c for c in system.components}
+    nominal = {}
+    for key in spec.varied():
+        component, _, name = key.partition(".")
+        if not name:
+            continue  # a label
+        where = f"{spec.path}: {key}"
+        if component not in components:
+            raise SpecError(f"{where}: no component {component!r} (components: {', '.join(components)})")
+        if name not in components[component].parameters:
+            raise SpecError(f"{where}: component {component} has no parameter {name!r}")
+        nominal[key] = components[component].parameters[name][1]
+    for axis in spec.axes:
+        for key, values in axis.values.items():
+            declared = _declared(key)
+            for value in values if declared else ():
+                try:
+                    declared.check(value)
+                except ValueError as error:
+                    raise SpecError(f"{spec.path}: grid.{axis.name}: {key} = {value!r}: {error}") from None
+    for draw in spec.draws:
+        declared = _declared(draw.key)
+        if declared is None:
+            continue
+        where = f"{spec.path}: random.{draw.key}"
+        if declared.integer:
+            raise SpecError(f"{where}: {declared.name} is an Integer; vary it in [grid]")
+        low, high = draw.support()
+        if draw.relative:
+            low, high = sorted((low * nominal[draw.key], high * nominal[draw.key]))
+        for bound in (low, high):
+            try:
+                declared.check(bound if math.isfinite(bound) else math.copysign(1e308, bound))
+            except ValueError as error:
+                raise SpecError(
+                    f"{where}: the {draw.distribution} reaches {bound:g}, outside the parameter's range "
+                    f"({error}); truncate it (low, high) or choose another distribution"
+                ) from None
+    runs = spec.runs(nominal)
+    for run in runs:
+        try:
+            check_parameters(archive, system, run.overrides, what=f"{spec.path}: run {run.id}:")
+        except RunError as error:
+            raise SpecError(f"{spec.path}: run {run.id} ({_values(run)}): {error}") from None
+    return runs
+
+
+def _declared(key):
+    """The components.parameters.Parameter of a registered component's parameter, else None."""
+    component, _, name = key.partition(".")
+    if component not in REGISTRY:
+        return None
+    return next((p for p in REGISTRY[component].parameters if p.name == name), None)
+
+
+def _values(run):
+    return ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in run.values.items())
+
+
+def _fly_campaign(spec, archive, system, stop, runs, store, out, workers, scheduler, keep, timeout):
+    (out / "campaign.toml").write_text(spec.text)
+    done = store.done()
+    todo = [run for run in runs if run.id not in done]
+    head = {
+        "spec": str(spec.path),
+        "target": spec.target,
+        "robot": system.robot or "unknown",
+        "stop_time": stop,
+        "seed": spec.seed,
+        "runs": len(runs),
+        "flown_now": 0,
+        "status": STATUS_RUNNING,
+        "signal": None,
+        "reason": "the campaign has not finished (if no fwmav process is writing this folder, it was killed)",
+        "scheduler": scheduler or "local",
+        "workers": None,
+        "wall_time_s": None,
+    }
+    write_json(out / "summary.json", summarize_campaign(store.rows(), spec.varied(), head))
+    started = time.perf_counter()
+    status, reason, flown = STATUS_COMPLETED, "every run is recorded", 0
+    with stop_on_signals() as request:
+        try:
+            if todo:
+                with _client(workers, scheduler, out / ".work" / "dask", timeout) as client:
+                    head["workers"] = len(client.scheduler_info()["workers"])
+                    flown, stopped = _fly_runs(client, archive, stop, todo, keep, store, out, request, len(runs), done)
+                    if stopped:
+                        status, reason = stopped
+        except CampaignError:
+            if not flown:
+                raise
+            status, reason = STATUS_ERROR, "the campaign stopped"
+        if request.signal is not None:
+            status, reason = STATUS_INTERRUPTED, f"stopped by {request.name}"
+            head["signal"] = request.name
+    rows = store.rows()
+    if status == STATUS_COMPLETED and len(rows) < len(runs):
+        status, reason = STATUS_ERROR, f"{len(runs) - len(rows)} runs are not recorded"
+    head.update(status=status, reason=reason, flown_now=flown, wall_time_s=time.perf_counter() - started)
+    summary = summarize_campaign(rows, spec.varied(), head)
+    store.export(out / "runs.parquet")
+    write_json(out / "summary.json", summary)
+    plot_campaign(
+        rows, spec.axes, f"{spec.path.name}: {spec.target}, {len(rows)} of {len(runs)} runs", out / "campaign.png"
+    )
+    return summary, out
+
+
+def exit_code(summary: dict) -> int:
+    """0 when every run is recorded (whatever each flight did), 128 + the signal when interrupted, else 1."""
+    if summary["status"] == STATUS_INTERRUPTED:
+        return SIGNAL_EXIT_CODES[summary["signal"]]
+    return 0 if summary["status"] == STATUS_COMPLETED else 1
+
+
+def _fly_runs(client, archive, stop, todo, keep, store, out, request, total, done):
+    """Submit every run, record each as it finishes; return (runs recorded, None or (status, reason))."""
+    from distributed import as_completed
+    from distributed.scheduler import KilledWorker
+
+    data = client.scatter(archive.read_bytes(), broadcast=True)
+    digest = hashlib.sha256(archive.read_bytes()).hexdigest()
+    token = uuid.uuid4().hex[:8]
+    by_key = {}
+    for run in todo:
+        future = client.submit(fly, data, digest, stop, run, keep, key=f"fwmav-{token}-{run.id}", pure=False)
+        by_key[future.key] = (future, run)
+    pending = as_completed([future for future, _ in by_key.values()])
+    progress = Progress(total, len(done))
+    flown = 0
+    try:
+        while not pending.is_empty():
+            if request.signal is not None:
+                return flown, None
+            ready = pending.next_batch(block=False)
+            if not ready:
+                time.sleep(0.05)
+                continue
+            for future in ready:
+                _, run = by_key.pop(future.key)
+                if future.status == "error":
+                    error = future.exception()
+                    if not isinstance(error, KilledWorker):  # `fly` never raises: the worker cannot run it
+                        raise CampaignError(f"run {run.id}: the worker cannot fly it: {type(error).__name__}: {error}")
+                    row = {
+                        "id": run.id,
+                        "seed": run.seed,
+                        **run.values,
+                        "status": STATUS_ERROR,
+                        "reason": f"its worker died {ALLOWED_FAILURES + 1} times flying it (a crash, or killed)",
+                        "files": {},
+                    }
+                else:
+                    row = future.result()
+                if request.signal is not None and row["status"] != STATUS_COMPLETED:
+                    return flown, None  # a worker the same Ctrl-C stopped: not the run's fault
+                files = row.pop("files")
+                if files:
+                    _keep_files(out / "runs" / str(run.id), files, row)
+                store.add(row)
+                flown += 1
+                progress.add(row)
+    except (OSError, CampaignError) as error:
+        return flown, (STATUS_ERROR, f"{type(error).__name__}: {error}")
+    finally:
+        progress.close()
+        client.cancel([future for future, _ in by_key.values()])
+    return flown, None
+
+
+def _keep_files(folder, files, row):
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, content in files.items():
+        (folder / f"{name}.partial").write_bytes(content)
+        os.replace(folder / f"{name}.partial", folder / name)
+    write_json(folder / "summary.json", row)
+
+
+@contextmanager
+def _client(workers, scheduler, local_directory, timeout):
+    """A Dask client: on the cluster at `scheduler`, or on a LocalCluster of `workers` processes
+    (default one per core), its files under `local_directory`."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    cluster = None
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout=timeout)
+        except (OSError, TimeoutError, ValueError) as error:
+            raise CampaignError(
+                f"--scheduler {scheduler}: no Dask scheduler answered within {timeout:g} s ({error})"
+            ) from None
+    else:
+        with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}), _ignoring_ctrl_c():
+            cluster = LocalCluster(
+                n_workers=workers or os.cpu_count() or 1,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                scheduler_port=0,
+                dashboard_address=None,
+                local_directory=str(local_directory),
+                silence_logs=logging.ERROR,
+            )
+        client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+@contextmanager
+def _ignoring_ctrl_c():
+    """Ctrl-C reaches every process of the terminal's group: worker processes started while SIGINT
+    is ignored inherit that (Python keeps an ignored SIGINT), so the command alone decides to stop."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)

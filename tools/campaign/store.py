@@ -1,0 +1,78 @@
+"""A campaign's record of finished runs: one SQLite row per run, committed as it arrives.
+
+SQLite in WAL mode keeps every committed row through Ctrl-C, SIGTERM or `kill -9` of the
+command (a single Parquet file would have no footer and could not be read); runs.parquet is
+built from it, whole, at the end and whenever the command stops. The store also keeps the
+spec's text and the archive's digest, so that a second command on the same folder flies only
+the missing runs of the same campaign and refuses another.
+"""
+
+import json
+import os
+import sqlite3
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from fwmav.tools.campaign import CampaignError
+
+
+class StoreError(CampaignError):
+    """The folder holds another campaign, or a store that cannot be read; the message says which."""
+
+
+class Store:
+    def __init__(self, path: Path, spec_text: str, digest: str):
+        """Open or create the store at `path` for the campaign of `spec_text` over the archive
+        with sha256 `digest`."""
+        self.path = Path(path)
+        try:
+            self.db = sqlite3.connect(self.path)
+            self.db.execute("PRAGMA journal_mode=WAL")
+            self.db.execute("PRAGMA synchronous=NORMAL")  # WAL: a committed row survives the process
+            self.db.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
+            self.db.execute("CREATE TABLE IF NOT EXISTS runs (id INTEGER PRIMARY KEY, row TEXT NOT NULL)")
+            self.db.commit()
+            meta = dict(self.db.execute("SELECT key, value FROM meta"))
+        except sqlite3.DatabaseError as error:
+            raise StoreError(f"{self.path}: not a campaign store that can be read ({error})") from None
+        if not meta:
+            self.db.executemany("INSERT INTO meta VALUES (?, ?)", [("spec", spec_text), ("archive", digest)])
+            self.db.commit()
+        elif meta.get("spec") != spec_text:
+            raise StoreError(
+                f"{self.path.parent}: holds the runs of another spec (not this one as written); "
+                f"give another --out, or the spec it was started with"
+            )
+        elif meta.get("archive") != digest:
+            raise StoreError(
+                f"{self.path.parent}: its runs were flown with other FMUs (archive sha256 {meta['archive'][:12]}, "
+                f"now {digest[:12]}); give another --out, so that one table holds one build"
+            )
+
+    def done(self) -> set[int]:
+        """The ids of the runs recorded."""
+        return {i for (i,) in self.db.execute("SELECT id FROM runs")}
+
+    def add(self, row: dict):
+        """Record a finished run (its dict has an `id`) and commit it."""
+        self.db.execute("INSERT OR REPLACE INTO runs VALUES (?, ?)", (row["id"], json.dumps(row)))
+        self.db.commit()
+
+    def rows(self) -> list[dict]:
+        """Every recorded run, in id order."""
+        return [json.loads(text) for (text,) in self.db.execute("SELECT row FROM runs ORDER BY id")]
+
+    def export(self, path: Path) -> pa.Table:
+        """Write runs.parquet (beside, then renamed: a reader never sees half a file); return the table."""
+        rows = self.rows()
+        columns = dict.fromkeys(key for row in rows for key in row) or {"id": None}  # a failed run has fewer
+        table = pa.table({key: [row.get(key) for row in rows] for key in columns})
+        partial = Path(path).with_name(Path(path).name + ".partial")
+        pq.write_table(table, partial)
+        os.replace(partial, path)
+        return table
+
+    def close(self):
+        self.db.close()

@@ -1,0 +1,93 @@
+"""What a Dask worker does for a campaign: one task is one flight.
+
+A worker process unpacks the archive and instantiates its FMUs once, then flies run after run
+with them, each FMU reset (fmi2Reset) between flights: 4 ms for the four FMUs where fresh
+instances take 15 ms, with results equal to the bit (tests/test_campaign.py). A flight is
+recorded in memory and written as result.csv only if the campaign keeps it; a flight longer
+than MEMORY_ROWS rows goes to a file in the worker's folder instead. A run that fails is a row
+with its status and reason: nothing a flight does raises out of `fly`.
+"""
+
+import shutil
+import time
+from pathlib import Path
+
+from fwmav.tools.analysis.metrics import FlightFigures
+from fwmav.tools.campaign.spec import Run
+from fwmav.tools.cosim.master import Master
+from fwmav.tools.cosim.recording import STATUS_COMPLETED, STATUS_ERROR, Recorder, save_csv
+from fwmav.tools.experiments.run import STOP_SIGNALS, analyse
+from fwmav.tools.ssp.structure import open_system
+
+MEMORY_ROWS = 400_000  # rows (200 s at 2 kHz, about 150 MB at the rig's 47 columns) recorded in memory
+_RIG = {}  # this worker process's loaded FMUs: {"digest": ..., "system": ..., "master": ...}
+
+
+def fly(archive: bytes, digest: str, stop_time: float, run: Run, keep: str, folder: str | None = None) -> dict:
+    """Fly one run with this worker's FMUs for the archive (its bytes and sha256); return its row:
+    id, seed, the varied values, the flight's summary fields, the worker and the task's time, and
+    under "files" the result.csv text if `keep` ("none", "failed", "all") keeps it."""
+    started = time.perf_counter()
+    row = {"id": run.id, "seed": run.seed, **run.values}
+    files = {}
+    try:
+        system, master, scratch = _rig(archive, digest, folder)
+        figures = FlightFigures()
+        spill = scratch / f"run-{run.id}.csv" if master.schedule.ticks(stop_time) >= MEMORY_ROWS else None
+        recorder = Recorder(spill, [figures]) if spill else Recorder(None, [figures], keep_rows=None)
+        try:
+            result = master.fly(stop_time, recorder, overrides=run.overrides)
+            fields, _ = analyse(result, figures, system, spill)
+            row.update(fields)
+            if keep == "all" or (keep == "failed" and fields["status"] != STATUS_COMPLETED):
+                if spill is None:
+                    spill = scratch / f"run-{run.id}.csv"
+                    save_csv(spill, result.columns, result.data)
+                files["result.csv"] = spill.read_bytes()
+        finally:
+            if spill is not None:
+                spill.unlink(missing_ok=True)
+        if result.status == STATUS_ERROR:  # an FMU that failed a step is not flown again
+            _drop()
+    except Exception as error:  # a run that cannot fly is a row; the next one loads the FMUs afresh
+        _drop()
+        row.update(status=STATUS_ERROR, reason=f"{type(error).__name__}: {error}")
+    row["worker"] = _worker_name()
+    row["task_time_s"] = time.perf_counter() - started
+    row["files"] = files
+    return row
+
+
+def _rig(archive, digest, folder):
+    """(system, entered Master, scratch folder) for the archive, loaded on the first run."""
+    if _RIG.get("digest") != digest:
+        _drop()
+        scratch = Path(folder) if folder else Path(_worker().local_directory) / "fwmav" / digest[:16]
+        shutil.rmtree(scratch, ignore_errors=True)
+        scratch.mkdir(parents=True)
+        (scratch / "system.ssp").write_bytes(archive)
+        system = open_system(scratch / "system.ssp", scratch / "system")
+        master = Master(system, scratch / "fmus", stop_signals=STOP_SIGNALS).__enter__()
+        _RIG.update(digest=digest, system=system, master=master, scratch=scratch)
+    return _RIG["system"], _RIG["master"], _RIG["scratch"]
+
+
+def _drop():
+    """Free this worker's FMUs, if it holds any."""
+    master = _RIG.pop("master", None)
+    _RIG.clear()
+    if master is not None:
+        master.__exit__(None, None, None)
+
+
+def _worker():
+    from distributed import get_worker
+
+    return get_worker()
+
+
+def _worker_name() -> str:
+    try:
+        return _worker().address
+    except ValueError:  # called outside a Dask worker
+        return "local"
