@@ -16,11 +16,12 @@ import psutil
 import pyarrow.parquet as pq
 import pytest
 
-from fwmav.tools.campaign.execute import campaign
-from fwmav.tools.campaign.spec import MAX_RUNS, parse_spec
+from fwmav.tools.build import ROOT
+from fwmav.tools.campaign.execute import campaign, check_runs
+from fwmav.tools.campaign.spec import MAX_RUNS, parse_spec, read_spec
 from fwmav.tools.cli import main
 from fwmav.tools.cosim.master import Master
-from fwmav.tools.experiments.run import run
+from fwmav.tools.experiments.run import resolve, run
 from fwmav.tools.experiments.scenarios import SCENARIOS
 from fwmav.tools.ssp.structure import open_system
 
@@ -37,7 +38,7 @@ runs = 3
 "plant.m" = {distribution = "normal", mean = 1.0, std = 0.03, relative = true, low = 0.9, high = 1.1}
 "mocap.sigma_r" = {distribution = "uniform", low = 0.0, high = 2e-4}
 """
-MACHINE = {"worker", "wall_time_s", "realtime_factor", "task_time_s"}  # what differs from run to run
+MACHINE = {"worker", "wall_time_s", "realtime_factor", "task_time_s", "started_at"}  # what differs from run to run
 
 
 def table(out):
@@ -150,8 +151,7 @@ def test_a_scheduler_that_does_not_answer_is_named_with_the_time_waited(tmp_path
     assert 2 <= time.monotonic() - started < 30
     err = capsys.readouterr().err
     assert f"--scheduler {address}: no Dask scheduler answered within 2 s" in err
-    runs = sqlite3.connect(tmp_path / "out" / "runs.sqlite").execute("SELECT count(*) FROM runs").fetchone()
-    assert runs == (0,)
+    assert not (tmp_path / "out").exists()  # nothing flown, nothing written
 
 
 def test_a_folder_of_another_campaign_is_refused(tmp_path, build_dir, reference, capsys):
@@ -163,6 +163,14 @@ def test_a_folder_of_another_campaign_is_refused(tmp_path, build_dir, reference,
     assert main(["campaign", str(other), "--out", str(tmp_path / "out"), "--build", str(build_dir)]) == 1
     assert "holds the runs of another spec" in capsys.readouterr().err
     assert len(table(tmp_path / "out")) == 2
+
+
+@pytest.mark.parametrize("shipped", sorted(p.name for p in (ROOT / "ssp" / "campaigns").glob("*.toml")))
+def test_every_shipped_campaign_spec_passes_its_checks(tmp_path, build_dir, shipped):
+    spec = read_spec(ROOT / "ssp" / "campaigns" / shipped)
+    archive, _ = resolve(spec.target, build_dir)
+    runs = check_runs(spec, archive, open_system(archive, tmp_path / "system"))
+    assert len(runs) == spec.size > 1
 
 
 # -- a worker reuses its FMUs -------------------------------------------------------------

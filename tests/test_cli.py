@@ -9,7 +9,8 @@ import pytest
 
 from fwmav.components.robots import bee_plus
 from fwmav.tools.cli import main
-from fwmav.tools.experiments.run import EXIT_CODES, RunError
+from fwmav.tools.experiments.run import EXIT_CODES, RunError, run
+from fwmav.tools.experiments.thrust_margin import overrides_for
 from fwmav.tools.ssp.structure import read_parameter_set
 
 
@@ -153,6 +154,17 @@ def test_thrust_margin_flies_each_margin_and_mode(tmp_path, build_dir, capsys):
     assert float(by[("clip", 1.02)]["max_pitch_deg"]) > 20
     assert by[("keep torque", 1.02)]["status"] == "completed" and float(by[("keep torque", 1.02)]["max_pitch_deg"]) < 2
     assert (tmp_path / "figure.png").stat().st_size > 0
+    # the table of the experiment before it was a campaign: each flight as `fwmav run` flies it
+    alone, _ = run(
+        "beeplus-hover",
+        tmp_path.parent / "alone",
+        overrides={**overrides_for(1.02), "actuation.saturation_mode": 0},
+        build_dir=build_dir,
+    )
+    assert {k: str(alone[k]) for k in ("status", "end_time", "fell_at_s", "max_pitch_deg", "reason")} == {
+        k: by[("clip", 1.02)][k if k != "end_time" else "end_time_s"]
+        for k in ("status", "end_time", "fell_at_s", "max_pitch_deg", "reason")
+    }
 
 
 @pytest.mark.parametrize("level", [[], ["--flapping"]])
@@ -180,7 +192,7 @@ def test_thrust_margin_with_the_flapping_wings_fails_below_a_few_percent(tmp_pat
         == 0
     )
     by = {(r["saturation"], float(r["margin"])): r for r in csv.DictReader(open(tmp_path / "table.csv"))}
-    assert json.loads((tmp_path / "summary.json").read_text())["scenario"] == "beeplus-hover-flapping"
+    assert json.loads((tmp_path / "summary.json").read_text())["target"] == "beeplus-hover-flapping"
     for mode in ("clip", "keep torque"):
         assert (
             by[(mode, 1.02)]["status"] in ("fell", "grounded") and float(by[(mode, 1.02)]["saturated_fraction"]) > 0.5

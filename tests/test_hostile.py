@@ -5,8 +5,10 @@ the rig's columns are required; numbers too large to count are refused; an inter
 takes the place of a completed one; Ctrl-C stops a whole experiment; ecos leaves nothing behind.
 """
 
+import csv
 import json
 import signal
+import sqlite3
 import time
 import zipfile
 
@@ -185,14 +187,23 @@ def test_an_interrupted_run_is_kept_beside_a_completed_one_and_never_replaces_it
 
 
 @pytest.mark.slow
-def test_ctrl_c_stops_a_whole_thrust_margin_experiment(fwmav, tmp_path):
+def test_ctrl_c_stops_a_whole_thrust_margin_experiment_and_keeps_its_finished_flights(fwmav, tmp_path):
     process = fwmav("thrust-margin", "--margins", "1.5", "2.0", "3.0", "--out", str(tmp_path / "tm"), cwd=tmp_path)
-    wait_for(tmp_path / "tm" / "clip-1.5.partial" / "result.csv", process)
+    store = tmp_path / "tm" / "runs.sqlite"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and process.poll() is None:
+        try:
+            if sqlite3.connect(store).execute("SELECT count(*) FROM runs").fetchone()[0]:
+                break
+        except sqlite3.Error:
+            pass
+        time.sleep(0.1)
     process.send_signal(signal.SIGINT)
     assert process.wait(timeout=120) == 130
-    rows = (tmp_path / "tm" / "table.csv").read_text().splitlines()
-    assert len(rows) == 2 and ",interrupted,SIGINT," in rows[1]  # the header and the flight it stopped
-    assert not (tmp_path / "tm" / "clip-2").exists()
+    rows = list(csv.DictReader(open(tmp_path / "tm" / "table.csv")))
+    assert 1 <= len(rows) < 6 and all(row["status"] == "completed" for row in rows)  # the finished flights
+    summary = json.loads((tmp_path / "tm" / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["signal"] == "SIGINT"
 
 
 @pytest.mark.hosts("ecos")

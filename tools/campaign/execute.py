@@ -88,14 +88,17 @@ def campaign(
         except (SspError, MasterError) as error:
             raise CampaignError(f"{spec.path}: {archive}: {error}") from None
         runs = check_runs(spec, archive, system)
-        store = Store(out / "runs.sqlite", spec.text, hashlib.sha256(archive.read_bytes()).hexdigest())
-        return _fly_campaign(spec, archive, system, stop, runs, store, out, workers, scheduler, keep, timeout)
+        digest = hashlib.sha256(archive.read_bytes()).hexdigest()
+        store = Store(out / "runs.sqlite", spec.text, digest)
+        return _fly_campaign(spec, archive, digest, system, stop, runs, store, out, workers, scheduler, keep, timeout)
+    except BaseException:
+        if created and (store is None or not store.done()):  # refused before its first run: nothing stays
+            shutil.rmtree(out, ignore_errors=True)
+        raise
     finally:
         shutil.rmtree(work, ignore_errors=True)
         if store is not None:
             store.close()
-        elif created:  # refused before its first run: nothing of it stays
-            shutil.rmtree(out, ignore_errors=True)
         lock.release()
 
 
@@ -161,8 +164,7 @@ def _values(run):
     return ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in run.values.items())
 
 
-def _fly_campaign(spec, archive, system, stop, runs, store, out, workers, scheduler, keep, timeout):
-    (out / "campaign.toml").write_text(spec.text)
+def _fly_campaign(spec, archive, digest, system, stop, runs, store, out, workers, scheduler, keep, timeout):
     done = store.done()
     todo = [run for run in runs if run.id not in done]
     head = {
@@ -180,21 +182,16 @@ def _fly_campaign(spec, archive, system, stop, runs, store, out, workers, schedu
         "workers": None,
         "wall_time_s": None,
     }
-    write_json(out / "summary.json", summarize_campaign(store.rows(), spec.varied(), head))
     started = time.perf_counter()
     status, reason, flown = STATUS_COMPLETED, "every run is recorded", 0
-    with stop_on_signals() as request:
-        try:
-            if todo:
-                with _client(workers, scheduler, out / ".work" / "dask", timeout) as client:
-                    head["workers"] = len(client.scheduler_info()["workers"])
-                    flown, stopped = _fly_runs(client, archive, stop, todo, keep, store, out, request, len(runs), done)
-                    if stopped:
-                        status, reason = stopped
-        except CampaignError:
-            if not flown:
-                raise
-            status, reason = STATUS_ERROR, "the campaign stopped"
+    with stop_on_signals() as request, _client(todo, workers, scheduler, out / ".work" / "dask", timeout) as client:
+        (out / "campaign.toml").write_text(spec.text)
+        write_json(out / "summary.json", summarize_campaign(store.rows(), spec.varied(), head))
+        if client is not None:
+            head["workers"] = len(client.scheduler_info()["workers"])
+            flown, stopped = _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, len(runs), done)
+            if stopped:
+                status, reason = stopped
         if request.signal is not None:
             status, reason = STATUS_INTERRUPTED, f"stopped by {request.name}"
             head["signal"] = request.name
@@ -218,13 +215,12 @@ def exit_code(summary: dict) -> int:
     return 0 if summary["status"] == STATUS_COMPLETED else 1
 
 
-def _fly_runs(client, archive, stop, todo, keep, store, out, request, total, done):
+def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, total, done):
     """Submit every run, record each as it finishes; return (runs recorded, None or (status, reason))."""
     from distributed import as_completed
     from distributed.scheduler import KilledWorker
 
     data = client.scatter(archive.read_bytes(), broadcast=True)
-    digest = hashlib.sha256(archive.read_bytes()).hexdigest()
     token = uuid.uuid4().hex[:8]
     by_key = {}
     for run in todo:
@@ -282,9 +278,12 @@ def _keep_files(folder, files, row):
 
 
 @contextmanager
-def _client(workers, scheduler, local_directory, timeout):
+def _client(todo, workers, scheduler, local_directory, timeout):
     """A Dask client: on the cluster at `scheduler`, or on a LocalCluster of `workers` processes
-    (default one per core), its files under `local_directory`."""
+    (default one per core), its files under `local_directory`; None when there is nothing `todo`."""
+    if not todo:
+        yield None
+        return
     import dask
     from distributed import Client, LocalCluster
 

@@ -25,9 +25,10 @@ _RIG = {}  # this worker process's loaded FMUs: {"digest": ..., "system": ..., "
 
 def fly(archive: bytes, digest: str, stop_time: float, run: Run, keep: str, folder: str | None = None) -> dict:
     """Fly one run with this worker's FMUs for the archive (its bytes and sha256); return its row:
-    id, seed, the varied values, the flight's summary fields, the worker and the task's time, and
+    id, seed, the varied values, the flight's summary fields, the worker, when the task started and
+    how long it took, and
     under "files" the result.csv text if `keep` ("none", "failed", "all") keeps it."""
-    started = time.perf_counter()
+    started, started_at = time.perf_counter(), time.time()
     row = {"id": run.id, "seed": run.seed, **run.values}
     files = {}
     try:
@@ -53,6 +54,7 @@ def fly(archive: bytes, digest: str, stop_time: float, run: Run, keep: str, fold
         _drop()
         row.update(status=STATUS_ERROR, reason=f"{type(error).__name__}: {error}")
     row["worker"] = _worker_name()
+    row["started_at"] = started_at  # s since the epoch: the campaign's timeline
     row["task_time_s"] = time.perf_counter() - started
     row["files"] = files
     return row

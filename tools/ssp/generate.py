@@ -1,4 +1,5 @@
-"""Regenerate `ssp/` (SystemStructure.ssd, every parameter set, the calibrations) from the code.
+"""Regenerate `ssp/` (SystemStructure.ssd, every parameter set, the calibrations, the shipped
+campaign specs) from the code.
 
     python -m fwmav.tools.ssp.generate          # rewrite ssp/
     python -m fwmav.tools.ssp.generate --check  # exit 1 if ssp/ differs from what the code gives
@@ -18,6 +19,7 @@ from fwmav.components.robots import winged_robots, with_flapping_wings
 from fwmav.tools.build import ROOT, build_fmus
 from fwmav.tools.experiments.calibrate import calibrate, write_calibration
 from fwmav.tools.experiments.scenarios import SCENARIOS, parameter_sets, set_robots
+from fwmav.tools.experiments.thrust_margin import spec_text as thrust_margin_spec
 
 from .write import write_ssp_folder
 
@@ -26,6 +28,11 @@ DEFAULT_SET = "robobee-hover"
 
 
 def generate(folder, fmu_dir):
+    campaigns = Path(folder) / "campaigns"
+    campaigns.mkdir(parents=True, exist_ok=True)
+    for flapping in (False, True):
+        name = f"thrust-margin{'-flapping' if flapping else ''}.toml"
+        (campaigns / name).write_text(thrust_margin_spec(flapping=flapping))
     for robot, entry in winged_robots().items():
         calibration = calibrate(robot, with_flapping_wings(entry.parameters()))
         write_calibration(Path(folder) / "calibration" / f"{robot}.ssv", calibration)
@@ -33,10 +40,10 @@ def generate(folder, fmu_dir):
 
 
 def differences(folder_a, folder_b):
-    """Relative paths of the .ssd/.ssv files that differ between two folders (or exist in one)."""
+    """Relative paths of the .ssd/.ssv/.toml files that differ between two folders (or exist in one)."""
 
     def files(folder):
-        return {p.relative_to(folder) for p in Path(folder).rglob("*.ss[dv]")}
+        return {p.relative_to(folder) for p in Path(folder).rglob("*") if p.suffix in (".ssd", ".ssv", ".toml")}
 
     a, b = files(folder_a), files(folder_b)
     return sorted(
