@@ -8,9 +8,9 @@ import zipfile
 import pytest
 
 from fwmav.components.robots import bee_plus
+from fwmav.tools.campaign.thrust_margin import overrides_for
 from fwmav.tools.cli import main
 from fwmav.tools.experiments.run import EXIT_CODES, RunError, run
-from fwmav.tools.experiments.thrust_margin import overrides_for
 from fwmav.tools.ssp.structure import read_parameter_set
 
 

@@ -8,6 +8,7 @@ from fwmav.components.robots import winged_robots
 from fwmav.tools.analysis.compare import main as compare_main
 from fwmav.tools.build import ROOT
 from fwmav.tools.campaign import CampaignError
+from fwmav.tools.campaign.thrust_margin import MARGINS, experiment
 from fwmav.tools.cosim.environment import environment_lines
 from fwmav.tools.cosim.hosts import HOSTS
 from fwmav.tools.cosim.interrupt import EXIT_CODES as SIGNAL_EXIT_CODES
@@ -16,7 +17,6 @@ from fwmav.tools.experiments.calibrate import main as calibrate_main
 from fwmav.tools.experiments.resultfolder import FolderError
 from fwmav.tools.experiments.run import OUTPUTS, RunError, build_all, exit_code, parse_overrides, run
 from fwmav.tools.experiments.scenarios import SCENARIOS
-from fwmav.tools.experiments.thrust_margin import MARGINS, experiment
 from fwmav.tools.ssp import SspError
 
 

@@ -251,6 +251,8 @@ def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, to
                         "reason": f"its worker died {ALLOWED_FAILURES + 1} times flying it (a crash, or killed)",
                         "files": {},
                     }
+                elif future.status != "finished":  # cancelled by a scheduler that went away
+                    raise CampaignError(f"run {run.id}: its task was {future.status} (was the scheduler lost?)")
                 else:
                     row = future.result()
                 if request.signal is not None and row["status"] != STATUS_COMPLETED:

@@ -17,9 +17,9 @@ from pathlib import Path
 
 from fwmav.components.robots import winged_robots, with_flapping_wings
 from fwmav.tools.build import ROOT, build_fmus
+from fwmav.tools.campaign.thrust_margin import spec_text as thrust_margin_spec
 from fwmav.tools.experiments.calibrate import calibrate, write_calibration
 from fwmav.tools.experiments.scenarios import SCENARIOS, parameter_sets, set_robots
-from fwmav.tools.experiments.thrust_margin import spec_text as thrust_margin_spec
 
 from .write import write_ssp_folder
 

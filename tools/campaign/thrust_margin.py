@@ -63,7 +63,7 @@ def spec_text(margins=MARGINS, flapping=False) -> str:
     limits = [overrides_for(m, flapping) for m in margins]
     lines = [
         f"# {'beeplus-hover-flapping' if flapping else SCENARIO} over a range of maximum lift / weight, with both",
-        "# saturation modes (tools/experiments/thrust_margin.py writes this; python -m fwmav.tools.ssp.generate)",
+        "# saturation modes (tools/campaign/thrust_margin.py writes this; python -m fwmav.tools.ssp.generate)",
         f'target = "{SCENARIO}{"-flapping" if flapping else ""}"',
         'mocap_seed = "scenario"',
         "",
