@@ -104,7 +104,9 @@ class Actuation:
 
     def _keep_torque(self, wrench):
         """Channels for the largest torque scale s <= 1 that some thrust can still meet, with the
-        thrust closest to the commanded one: a = c f' + s t, c = M_inv e1, t = M_inv (0, tau)."""
+        thrust closest to the commanded one: a = c f' + s t, c = M_inv e1, t = M_inv (0, tau). A
+        channel that the thrust does not move (c_i = 0: RoboBee's roll, pitch and yaw) is clipped on
+        its own afterwards: giving up thrust cannot help it, so it does not scale the other torques."""
         Mi, lo, hi = self.M_inv, self.a_min, self.a_max
         c = [Mi[i][0] for i in range(4)]
         t = [Mi[i][1] * wrench[1] + Mi[i][2] * wrench[2] + Mi[i][3] * wrench[3] for i in range(4)]
@@ -117,8 +119,6 @@ class Actuation:
                     f_lo, f_hi = max(f_lo, rest_lo / c[i]), min(f_hi, rest_hi / c[i])
                 elif c[i] < 0:
                     f_lo, f_hi = max(f_lo, rest_hi / c[i]), min(f_hi, rest_lo / c[i])
-                elif not rest_lo <= 0.0 <= rest_hi:
-                    return None
             return (f_lo, f_hi) if f_lo <= f_hi else None
 
         s, interval = 1.0, thrust_interval(1.0)

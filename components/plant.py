@@ -149,8 +149,10 @@ class Plant:
         return up > self.m * G
 
     def _touch_down(self):
+        """At rest on the table, standing on its legs: upright, with the heading it had."""
         s = self.state
         s[2] = s[3] = s[4] = s[5] = s[10] = s[11] = s[12] = 0.0
+        s[6:10] = quat.from_axis_angle((0.0, 0.0, 1.0), quat.yaw_of(s[6:10]))
         self.on_table = True
 
     def derivative(self, s, wrench):

@@ -67,6 +67,20 @@ def test_keep_torque_mode_scales_torques_that_no_thrust_can_meet():
     assert all(lo - 1e-9 <= x <= hi + 1e-9 for x, lo, hi in zip(a, act.a_min, act.a_max))
 
 
+@pytest.mark.parametrize("over", [1, 2, 3], ids=["roll", "pitch", "yaw"])
+def test_keep_torque_mode_equals_clipping_for_robobee_whose_torque_channels_no_thrust_moves(over):
+    m = robobee()["plant"]["m"] * 9.80665
+    wrench = [m, 1e-7, -2e-7, 1e-8]
+    wrench[over] *= 1e4  # this torque's channel far over its limit
+    clipped, keep = make(robobee, saturation_mode=0), make(robobee, saturation_mode=1)
+    a_clip, saturated_clip = clipped.channels(wrench)
+    a_keep, saturated_keep = keep.channels(wrench)
+    assert saturated_clip and saturated_keep and a_keep == a_clip
+    achieved = np.array(keep.M_nom) @ a_keep
+    for i in {1, 2, 3} - {over}:  # the other torques are not scaled down with it
+        assert achieved[i] == pytest.approx(wrench[i], rel=1e-12)
+
+
 def test_robobee_waveform_is_eq_split_cycle_stroke_over_gain():
     act = make(robobee)
     amp, roll, pitch, yaw = 0.9, 0.1, 0.05, 0.2

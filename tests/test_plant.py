@@ -101,6 +101,17 @@ def test_touchdown_ends_in_rest_without_penetration():
     assert plant.on_table and plant.r[2] == 0.0 and plant.v == (0.0, 0.0, 0.0)
 
 
+def test_a_robot_that_lands_tilted_stands_upright_on_its_legs_with_its_heading():
+    plant = in_air(make(drag=False, tau_offset1=0.0, tau_offset2=0.0, tau_offset3=0.0), 0.005)  # nothing turns it
+    tilted = quat.multiply(quat.from_axis_angle((0.0, 0.0, 1.0), 0.7), quat.from_axis_angle((0.6, 0.8, 0.0), 0.6))
+    plant.q = tilted  # 34 deg of tilt, heading 0.7 rad
+    run(plant, [0, 0, 0, 0], 0.1)
+    assert plant.on_table
+    q0, q1, q2, q3 = plant.q
+    assert q1 == q2 == 0.0 and quat.tilt_cosine(plant.q) == pytest.approx(1.0, abs=1e-15)
+    assert quat.yaw_of(plant.q) == pytest.approx(quat.yaw_of(tilted), abs=1e-12)
+
+
 def test_drag_opposes_lateral_motion_and_pitches_the_body():
     plant = in_air(make())
     plant.v = (0.1, 0.0, 0.0)
