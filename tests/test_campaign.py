@@ -18,7 +18,7 @@ import pytest
 
 from fwmav.tools.build import ROOT
 from fwmav.tools.campaign.execute import campaign, check_runs
-from fwmav.tools.campaign.spec import MAX_RUNS, parse_spec, read_spec
+from fwmav.tools.campaign.spec import MAX_RUNS, ROW_FIELDS, parse_spec, read_spec
 from fwmav.tools.cli import main
 from fwmav.tools.cosim.master import Master
 from fwmav.tools.experiments.run import resolve, run
@@ -126,6 +126,14 @@ REFUSALS = {
     ),
     "a seed varied with per-run seeds": ('[grid]\n"mocap.seed" = [1, 2]', "mocap.seed varies in the spec"),
     "not TOML": ("runs = = 3", "not a TOML file"),
+    "a label named as a field of the row": (
+        '[grid.x]\nid = [1, 2]\n"plant.m" = [7e-5, 8e-5]',
+        "grid.x: the label 'id' is a field of every run's row",
+    ),
+    "a label of numbers and text": (
+        '[grid.x]\nsize = [1, "big"]\n"plant.m" = [7e-5, 8e-5]',
+        "grid.x: the label size's values must all be numbers, or all text",
+    ),
 }
 
 
@@ -154,7 +162,7 @@ def test_a_scheduler_that_does_not_answer_is_named_with_the_time_waited(tmp_path
     assert not (tmp_path / "out").exists()  # nothing flown, nothing written
 
 
-def test_a_folder_of_another_campaign_is_refused(tmp_path, build_dir, reference, capsys):
+def test_a_folder_of_another_campaign_is_refused(tmp_path, build_dir, capsys):
     spec = write_spec(tmp_path, SPEC.replace("stop_time = 2.0", "stop_time = 0.01").replace("runs = 3", "runs = 1"))
     assert (
         main(["campaign", str(spec), "--out", str(tmp_path / "out"), "--build", str(build_dir), "--workers", "1"]) == 0
@@ -171,6 +179,17 @@ def test_every_shipped_campaign_spec_passes_its_checks(tmp_path, build_dir, ship
     archive, _ = resolve(spec.target, build_dir)
     runs = check_runs(spec, archive, open_system(archive, tmp_path / "system"))
     assert len(runs) == spec.size > 1
+
+
+def test_a_lognormal_may_vary_a_parameter_that_must_be_positive(tmp_path, build_dir):
+    spec = parse_spec(
+        'target = "robobee-hover"\nruns = 3\n[random]\n'
+        '"plant.J1" = {distribution = "lognormal", median = 1.0, sigma = 0.2, relative = true}\n',
+        tmp_path / "s.toml",
+    )
+    archive, _ = resolve(spec.target, build_dir)
+    runs = check_runs(spec, archive, open_system(archive, tmp_path / "system"))
+    assert all(r.overrides["plant.J1"] > 0 for r in runs) and len({r.overrides["plant.J1"] for r in runs}) == 3
 
 
 # -- a worker reuses its FMUs -------------------------------------------------------------
@@ -192,7 +211,10 @@ def test_a_reset_rig_flies_as_a_fresh_one_to_the_bit(tmp_path, build_dir):
 def test_two_workers_give_the_table_of_one_and_of_the_runs_flown_one_by_one(tmp_path, build_dir, reference):
     summary, out = campaign(write_spec(tmp_path), tmp_path / "two", workers=2, build_dir=build_dir, keep="all")
     assert table(out) == reference
-    assert len({row["worker"] for row in pq.read_table(out / "runs.parquet").to_pylist()}) == 2
+    rows = pq.read_table(out / "runs.parquet").to_pylist()
+    assert len({row["worker"] for row in rows}) == 2
+    varied = set(parse_spec(SPEC, tmp_path / "spec.toml").varied())
+    assert all(set(row) - varied <= ROW_FIELDS for row in rows)  # no label can take a field's name
     spec = parse_spec(SPEC, tmp_path / "spec.toml")
     nominal = {"plant.m": SCENARIOS["robobee-hover"].parameters()["plant"]["m"]}  # for the relative draw
     for row, drawn in zip(reference, spec.runs(nominal)):
@@ -262,29 +284,40 @@ def test_an_existing_cluster_flies_the_same_table_and_survives_a_killed_worker(t
         log.close()
 
 
+STOPS = {  # how the command is stopped: (signal, to its whole process group as a terminal's Ctrl-C, exit code)
+    "ctrl-c": (signal.SIGINT, True, 130),
+    "sigterm": (signal.SIGTERM, False, 143),
+    "kill-9": (signal.SIGKILL, False, -9),
+}
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL], ids=["ctrl-c", "kill-9"])
+@pytest.mark.parametrize("how", STOPS)
 def test_a_stopped_campaign_keeps_its_runs_and_the_same_command_completes_it(tmp_path, build_dir, reference, how):
+    number, group, code = STOPS[how]
     spec = write_spec(tmp_path)
     argv = [sys.executable, "-m", "fwmav.tools.cli", "campaign", str(spec), "--out", str(tmp_path / "out"),
             "--workers", "2", "--build", str(build_dir)]  # fmt: skip
     command = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     wait_for_rows(tmp_path / "out" / "runs.sqlite", 2, command)
     workers = psutil.Process(command.pid).children(recursive=True)
-    os.killpg(command.pid, how)  # as a terminal's Ctrl-C does: the whole process group
+    assert len(workers) >= 2
+    os.killpg(command.pid, number) if group else command.send_signal(number)
     _, stderr = command.communicate(timeout=120)
-    assert command.returncode == (130 if how == signal.SIGINT else -9)
-    psutil.wait_procs(workers, timeout=30)
+    assert command.returncode == code, stderr
+    psutil.wait_procs(workers, timeout=30)  # a worker whose command was killed outright ends too
     assert not [w for w in workers if w.is_running() and w.status() != psutil.STATUS_ZOMBIE]
     kept = sqlite3.connect(tmp_path / "out" / "runs.sqlite").execute("SELECT count(*) FROM runs").fetchone()[0]
     assert 2 <= kept < 6
-    if how == signal.SIGINT:
-        assert "campaign interrupted: stopped by SIGINT" in stderr
+    by_id = {row["id"]: row for row in reference}
+    if number != signal.SIGKILL:
+        assert f"campaign interrupted: stopped by {signal.Signals(number).name}" in stderr
         summary = json.loads((tmp_path / "out" / "summary.json").read_text())
         assert summary["status"] == "interrupted" and sum(summary["counts"].values()) == kept
-        by_id = {row["id"]: row for row in reference}
-        assert [row for row in table(tmp_path / "out")] == [by_id[row["id"]] for row in table(tmp_path / "out")]
-        assert len(table(tmp_path / "out")) == kept
+        partial = table(tmp_path / "out")
+        assert len(partial) == kept and partial == [by_id[row["id"]] for row in partial]
+    else:
+        assert json.loads((tmp_path / "out" / "summary.json").read_text())["status"] == "running"
     again = subprocess.run(argv, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
     assert f"6 runs (6 completed); {6 - kept} flown now" in again.stdout

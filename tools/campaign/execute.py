@@ -16,6 +16,7 @@ import math
 import os
 import shutil
 import signal
+import sqlite3
 import threading
 import time
 import uuid
@@ -39,8 +40,18 @@ from fwmav.tools.ssp.structure import open_system
 
 KEEP = ("none", "failed", "all")
 ALLOWED_FAILURES = 1  # a run whose worker died is flown once more, then recorded as an error
-FILES = ("campaign.toml", "runs.sqlite", "runs.sqlite-wal", "runs.sqlite-shm", "runs.parquet", "summary.json")
-OUTPUTS = (*FILES, "campaign.png", "runs", ".work")
+REPORTS = ("runs.parquet", "summary.json", "campaign.png")  # each written beside, as NAME.partial, then renamed
+STORE = ("runs.sqlite", "runs.sqlite-wal", "runs.sqlite-shm")
+OUTPUTS = (
+    "campaign.toml",
+    *STORE,
+    *REPORTS,
+    *(f"{name}.partial" for name in REPORTS),
+    "runs",
+    ".work",
+    "table.csv",  # the thrust-margin experiment's, beside its campaign's
+    "figure.png",
+)
 
 
 def campaign(
@@ -52,7 +63,6 @@ def campaign(
     force: bool = False,
     build_dir: Path | str = "build",
     timeout: float = 10.0,
-    extra_outputs: tuple = (),
 ) -> tuple[dict, Path]:
     """Fly the spec's runs that OUT lacks; return (summary.json's dict, OUT). OUT defaults to
     results/<spec's name>/. Raises SpecError, CampaignError, RunError, SspError, MasterError or
@@ -68,7 +78,7 @@ def campaign(
         raise CampaignError(f"--timeout {timeout!r}: must be a finite number of seconds > 0")
     archive, _ = resolve(spec.target, build_dir)
     out = checked_out(out if out is not None else Path("results") / spec.path.stem)
-    foreign = foreign_file(out, OUTPUTS + tuple(extra_outputs))
+    foreign = foreign_file(out, OUTPUTS)
     if foreign:
         raise FolderError(f"{out}: holds {foreign!r}, which is not a campaign's; give another --out")
     created = not out.exists()
@@ -79,6 +89,8 @@ def campaign(
     store = None
     try:
         shutil.rmtree(work, ignore_errors=True)
+        for name in REPORTS:  # left half-written by a command that was killed
+            (out / f"{name}.partial").unlink(missing_ok=True)
         try:
             system = open_system(archive, work / "system")
             stop = spec.stop_time if spec.stop_time is not None else system.stop_time
@@ -89,16 +101,23 @@ def campaign(
             raise CampaignError(f"{spec.path}: {archive}: {error}") from None
         runs = check_runs(spec, archive, system)
         digest = hashlib.sha256(archive.read_bytes()).hexdigest()
+        store_created = not (out / "runs.sqlite").exists()
         store = Store(out / "runs.sqlite", spec.text, digest)
         return _fly_campaign(spec, archive, digest, system, stop, runs, store, out, workers, scheduler, keep, timeout)
     except BaseException:
-        if created and (store is None or not store.done()):  # refused before its first run: nothing stays
-            shutil.rmtree(out, ignore_errors=True)
+        if store is not None and not store.done():
+            store.close()
+            store = None
+            if store_created:  # refused before its first run: nothing stays
+                for name in STORE:
+                    (out / name).unlink(missing_ok=True)
         raise
     finally:
         shutil.rmtree(work, ignore_errors=True)
         if store is not None:
             store.close()
+        if created and not any(out.iterdir()):
+            out.rmdir()
         lock.release()
 
 
@@ -135,6 +154,8 @@ def check_runs(spec: CampaignSpec, archive: Path, system) -> list:
         low, high = draw.support()
         if draw.relative:
             low, high = sorted((low * nominal[draw.key], high * nominal[draw.key]))
+        if draw.distribution == "lognormal":  # open at 0: never 0 itself
+            low, high = (math.ulp(0.0) if low == 0 else low), (-math.ulp(0.0) if high == 0 else high)
         for bound in (low, high):
             try:
                 declared.check(bound if math.isfinite(bound) else math.copysign(1e308, bound))
@@ -146,7 +167,7 @@ def check_runs(spec: CampaignSpec, archive: Path, system) -> list:
     runs = spec.runs(nominal)
     for run in runs:
         try:
-            check_parameters(archive, system, run.overrides, what=f"{spec.path}: run {run.id}:")
+            check_parameters(archive, system, run.overrides)
         except RunError as error:
             raise SpecError(f"{spec.path}: run {run.id} ({_values(run)}): {error}") from None
     return runs
@@ -183,29 +204,41 @@ def _fly_campaign(spec, archive, digest, system, stop, runs, store, out, workers
         "wall_time_s": None,
     }
     started = time.perf_counter()
-    status, reason, flown = STATUS_COMPLETED, "every run is recorded", 0
-    with stop_on_signals() as request, _client(todo, workers, scheduler, out / ".work" / "dask", timeout) as client:
-        (out / "campaign.toml").write_text(spec.text)
-        write_json(out / "summary.json", summarize_campaign(store.rows(), spec.varied(), head))
-        if client is not None:
-            head["workers"] = len(client.scheduler_info()["workers"])
-            flown, stopped = _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, len(runs), done)
-            if stopped:
-                status, reason = stopped
-        if request.signal is not None:
-            status, reason = STATUS_INTERRUPTED, f"stopped by {request.name}"
-            head["signal"] = request.name
+    status, reason, flown, stopped = STATUS_ERROR, "the command failed (see its message)", 0, None
+    with stop_on_signals() as request:
+        try:
+            with _client(todo, workers, scheduler, out / ".work" / "dask", timeout) as client:
+                (out / "campaign.toml").write_text(spec.text)
+                write_json(out / "summary.json", summarize_campaign(store.rows(), spec.varied(), head))
+                if client is not None:
+                    head["workers"] = len(client.scheduler_info()["workers"])
+                    flown, stopped = _fly_runs(
+                        client, archive, digest, stop, todo, keep, store, out, request, len(runs)
+                    )
+                status, reason = stopped or (STATUS_COMPLETED, "")
+        finally:  # whatever stopped it (a signal, a lost scheduler, a full disk), the table is written
+            if request.signal is not None:
+                status, reason = STATUS_INTERRUPTED, f"stopped by {request.name}"
+                head["signal"] = request.name
+            if (out / "summary.json").exists():
+                summary = _report(spec, store, runs, out, head, status, reason, flown, time.perf_counter() - started)
+    return summary, out
+
+
+def _report(spec, store, runs, out, head, status, reason, flown, wall_time):
+    """runs.parquet, summary.json and campaign.png from the store; the summary."""
     rows = store.rows()
-    if status == STATUS_COMPLETED and len(rows) < len(runs):
-        status, reason = STATUS_ERROR, f"{len(runs) - len(rows)} runs are not recorded"
-    head.update(status=status, reason=reason, flown_now=flown, wall_time_s=time.perf_counter() - started)
+    if status == STATUS_COMPLETED:
+        missing = len(runs) - len(rows)
+        reason = f"{missing} runs are not recorded" if missing else "every run is recorded"
+        status = STATUS_ERROR if missing else status
+    head.update(status=status, reason=reason, flown_now=flown, wall_time_s=wall_time)
     summary = summarize_campaign(rows, spec.varied(), head)
     store.export(out / "runs.parquet")
     write_json(out / "summary.json", summary)
-    plot_campaign(
-        rows, spec.axes, f"{spec.path.name}: {spec.target}, {len(rows)} of {len(runs)} runs", out / "campaign.png"
-    )
-    return summary, out
+    title = f"{spec.path.name}: {spec.target}, {len(rows)} of {len(runs)} runs"
+    plot_campaign(rows, spec.axes, title, out / "campaign.png")
+    return summary
 
 
 def exit_code(summary: dict) -> int:
@@ -215,7 +248,7 @@ def exit_code(summary: dict) -> int:
     return 0 if summary["status"] == STATUS_COMPLETED else 1
 
 
-def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, total, done):
+def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, total):
     """Submit every run, record each as it finishes; return (runs recorded, None or (status, reason))."""
     from distributed import as_completed
     from distributed.scheduler import KilledWorker
@@ -227,7 +260,7 @@ def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, to
         future = client.submit(fly, data, digest, stop, run, keep, key=f"fwmav-{token}-{run.id}", pure=False)
         by_key[future.key] = (future, run)
     pending = as_completed([future for future, _ in by_key.values()])
-    progress = Progress(total, len(done))
+    progress = Progress(total, total - len(todo))
     flown = 0
     try:
         while not pending.is_empty():
@@ -248,7 +281,8 @@ def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, to
                         "seed": run.seed,
                         **run.values,
                         "status": STATUS_ERROR,
-                        "reason": f"its worker died {ALLOWED_FAILURES + 1} times flying it (a crash, or killed)",
+                        "reason": "its worker died each time it was flown, as often as the scheduler's "
+                        "allowed-failures lets (a crash in an FMU, or killed)",
                         "files": {},
                     }
                 elif future.status != "finished":  # cancelled by a scheduler that went away
@@ -256,14 +290,14 @@ def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, to
                 else:
                     row = future.result()
                 if request.signal is not None and row["status"] != STATUS_COMPLETED:
-                    return flown, None  # a worker the same Ctrl-C stopped: not the run's fault
+                    continue  # perhaps a worker that the same Ctrl-C stopped: not the run's fault
                 files = row.pop("files")
                 if files:
                     _keep_files(out / "runs" / str(run.id), files, row)
                 store.add(row)
                 flown += 1
                 progress.add(row)
-    except (OSError, CampaignError) as error:
+    except (OSError, sqlite3.Error, CampaignError) as error:
         return flown, (STATUS_ERROR, f"{type(error).__name__}: {error}")
     finally:
         progress.close()
@@ -293,19 +327,25 @@ def _client(todo, workers, scheduler, local_directory, timeout):
     if scheduler:
         try:
             client = Client(scheduler, timeout=timeout)
-        except (OSError, TimeoutError, ValueError) as error:
+        except ValueError as error:
+            raise CampaignError(f"--scheduler {scheduler}: not a Dask address (tcp://HOST:PORT): {error}") from None
+        except OSError as error:
             raise CampaignError(
                 f"--scheduler {scheduler}: no Dask scheduler answered within {timeout:g} s ({error})"
             ) from None
     else:
-        with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}), _ignoring_ctrl_c():
+        local = {
+            "distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
+            "distributed.scheduler.worker-saturation": 1.0,  # a worker holds only the run it flies
+        }
+        with dask.config.set(local), _ctrl_c_held():
             cluster = LocalCluster(
                 n_workers=workers or os.cpu_count() or 1,
                 threads_per_worker=1,
                 processes=True,
                 host="127.0.0.1",
                 scheduler_port=0,
-                dashboard_address=None,
+                dashboard_address="127.0.0.1:0",  # its HTTP server (health, metrics) at a free port
                 local_directory=str(local_directory),
                 silence_logs=logging.ERROR,
             )
@@ -319,14 +359,16 @@ def _client(todo, workers, scheduler, local_directory, timeout):
 
 
 @contextmanager
-def _ignoring_ctrl_c():
-    """Ctrl-C reaches every process of the terminal's group: worker processes started while SIGINT
-    is ignored inherit that (Python keeps an ignored SIGINT), so the command alone decides to stop."""
+def _ctrl_c_held():
+    """Ctrl-C reaches every process of the terminal's group. SIGINT is blocked while the local
+    cluster starts: its workers, and the threads that later restart them, inherit the blocked
+    mask, so the command alone decides to stop; a Ctrl-C meanwhile reaches the command when the
+    block ends."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})

@@ -9,11 +9,12 @@ from pathlib import Path
 
 import numpy as np
 
+from fwmav.tools.campaign.spec import is_number
 from fwmav.tools.cosim.recording import STATUS_COMPLETED
 
 PAPER_METRICS = ("max_horizontal_error_m", "max_altitude_error_m", "max_roll_deg", "max_pitch_deg")
 QUANTILES = {"min": 0.0, "p05": 0.05, "p25": 0.25, "median": 0.5, "p75": 0.75, "p95": 0.95, "max": 1.0}
-NOT_METRICS = {"id", "seed", "worker", "files", "started_at"}
+NOT_METRICS = {"id", "seed", "worker", "started_at"}
 
 
 class Progress:
@@ -47,7 +48,7 @@ def _clock(seconds):
 def numeric_columns(rows: list[dict], varied: list[str]) -> list[str]:
     """The summary fields that are numbers in some row (the metrics), in the rows' order."""
     columns = dict.fromkeys(k for row in rows for k in row if k not in NOT_METRICS and k not in varied)
-    return [c for c in columns if any(_number(row.get(c)) for row in rows)]
+    return [c for c in columns if any(is_number(row.get(c)) for row in rows)]
 
 
 def summarize_campaign(rows: list[dict], varied: list[str], head: dict) -> dict:
@@ -58,7 +59,7 @@ def summarize_campaign(rows: list[dict], varied: list[str], head: dict) -> dict:
         counts[row["status"]] = counts.get(row["status"], 0) + 1
     metrics = {}
     for column in numeric_columns(rows, varied):
-        values = np.array([row[column] for row in rows if _number(row.get(column))], dtype=float)
+        values = np.array([row[column] for row in rows if is_number(row.get(column))], dtype=float)
         values = values[np.isfinite(values)]
         metrics[column] = {"runs": len(values)}
         if len(values):
@@ -94,7 +95,7 @@ def plot_campaign(rows: list[dict], axes, title: str, path: Path):
     bar.set_title(f"{len(rows)} runs", fontsize=9)
     bar.tick_params(axis="x", labelrotation=30, labelsize=8)
     for panel, metric in zip(panels[0][1:], PAPER_METRICS):
-        values = np.array([row[metric] for row in rows if _number(row.get(metric))], dtype=float)
+        values = np.array([row[metric] for row in rows if is_number(row.get(metric))], dtype=float)
         values = values[np.isfinite(values)]
         if len(values):
             panel.hist(values, bins=min(50, max(5, int(math.sqrt(len(values))))), color="C0")
@@ -141,9 +142,5 @@ def _share(panel, rows, axis, labels):
 def _by(rows, axis, index, metric):
     name = next(iter(axis.values))
     value = axis.values[name][index]
-    values = np.array([row[metric] for row in rows if row.get(name) == value and _number(row.get(metric))])
+    values = np.array([row[metric] for row in rows if row.get(name) == value and is_number(row.get(metric))])
     return values[np.isfinite(values)] if len(values) else values
-
-
-def _number(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)

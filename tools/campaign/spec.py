@@ -14,7 +14,7 @@
 
     [random]                      # per run, in this order
     "plant.m" = {distribution = "normal", mean = 7.5e-5, std = 2e-6, low = 6e-5}
-    "plant.J11" = {distribution = "lognormal", median = 1.0, sigma = 0.05, relative = true}
+    "plant.J1" = {distribution = "lognormal", median = 1.0, sigma = 0.05, relative = true}
     "mocap.latency" = {distribution = "uniform", low = 0.0, high = 0.004}
 
 A normal takes mean and std and may be truncated to [low, high]; a log-normal takes median and
@@ -43,6 +43,13 @@ DISTRIBUTIONS = {  # name -> (required arguments, optional ones)
     "lognormal": ({"median", "sigma"}, set()),
 }
 TOP_LEVEL = {"target", "stop_time", "seed", "runs", "mocap_seed", "grid", "random", "description"}
+# a run's row holds these besides what varies: a label must not take one of their names
+ROW_FIELDS = {
+    "id", "seed", "worker", "started_at", "task_time_s", "files", "status", "reason", "end_time",
+    "airborne_time_s", "fell_at_s", "max_horizontal_error_m", "max_altitude_error_m", "max_roll_deg",
+    "max_pitch_deg", "saturated_fraction", "wall_time_s", "realtime_factor", "wingbeat_hz",
+    "wingbeat_roll_amplitude_deg", "wingbeat_pitch_amplitude_deg",
+}  # fmt: skip
 
 
 class SpecError(CampaignError):
@@ -75,7 +82,7 @@ class Draw:
         if self.distribution == "uniform":
             return a["low"], a["high"]
         if self.distribution == "lognormal":
-            return 0.0, math.inf
+            return 0.0, math.inf  # open at 0
         return a.get("low", -math.inf), a.get("high", math.inf)
 
     def sample(self, rng: np.random.Generator) -> float:
@@ -167,7 +174,7 @@ def parse_spec(text: str, path: Path, force: bool = False) -> CampaignSpec:
     if target.endswith(".ssp") or "/" in target:
         target = str(path.parent / target)
     stop_time = data.get("stop_time")
-    if stop_time is not None and not (_number(stop_time) and math.isfinite(stop_time) and stop_time > 0):
+    if stop_time is not None and not (is_number(stop_time) and math.isfinite(stop_time) and stop_time > 0):
         raise SpecError(f"{where}: stop_time = {stop_time!r}: must be a finite number of seconds > 0")
     seed = data.get("seed", 0)
     if not _whole(seed) or seed < 0:
@@ -204,8 +211,12 @@ def _axes(grid, where):
         for key, listed in values.items():
             if not isinstance(listed, list) or not listed:
                 raise SpecError(f"{where}: {label}: {key} must be a non-empty list of values")
+            if "." not in key and key in ROW_FIELDS:
+                raise SpecError(f"{where}: {label}: the label {key!r} is a field of every run's row; name it otherwise")
+            if "." not in key and len({_kind(value) for value in listed}) > 1:
+                raise SpecError(f"{where}: {label}: the label {key}'s values must all be numbers, or all text")
             for value in listed:
-                if "." in key and not _number(value):
+                if "." in key and not is_number(value):
                     raise SpecError(f"{where}: {label}: {key} = {value!r}: a parameter's value must be a number")
                 if not isinstance(value, (str, int, float, bool)):
                     raise SpecError(f"{where}: {label}: {key}: {value!r} is not a number or a label")
@@ -239,7 +250,7 @@ def _draws(random, where):
             bad = f"needs {missing[0]}" if missing else f"takes no {extra[0]!r}"
             raise SpecError(f"{where}: {label}: a {kind} distribution {bad} (it takes {wanted})")
         for name, value in arguments.items():
-            if not (_number(value) and math.isfinite(value)):
+            if not (is_number(value) and math.isfinite(value)):
                 raise SpecError(f"{where}: {label}: {name} = {value!r} must be a finite number")
         relative = entry.get("relative", False)
         if not isinstance(relative, bool):
@@ -261,8 +272,13 @@ def _draws(random, where):
     return tuple(draws)
 
 
-def _number(value) -> bool:
+def is_number(value) -> bool:
+    """A TOML integer or float (not a boolean)."""
     return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _kind(value):
+    return "number" if is_number(value) else type(value).__name__
 
 
 def _whole(value) -> bool:

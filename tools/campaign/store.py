@@ -37,8 +37,8 @@ class Store:
             meta = dict(self.db.execute("SELECT key, value FROM meta"))
         except sqlite3.DatabaseError as error:
             raise StoreError(f"{self.path}: not a campaign store that can be read ({error})") from None
-        if not meta:
-            self.db.executemany("INSERT INTO meta VALUES (?, ?)", [("spec", spec_text), ("archive", digest)])
+        if not meta or not self.done():  # a store without runs takes the campaign it is given
+            self.db.executemany("INSERT OR REPLACE INTO meta VALUES (?, ?)", [("spec", spec_text), ("archive", digest)])
             self.db.commit()
         elif meta.get("spec") != spec_text:
             raise StoreError(

@@ -30,20 +30,20 @@ from fwmav.tools.experiments.scenarios import SCENARIOS
 MARGINS = (1.02, 1.03, 1.04, 1.05, 1.1, 1.2, 1.3, 1.5, 2.0)  # maximum lift / weight
 SCENARIO = "beeplus-hover"
 MODES = {SATURATE_CLIP: "clip", SATURATE_KEEP_TORQUE: "keep torque"}
-TABLE = {  # table.csv's column -> the run's field
-    "saturation": "saturation",
-    "margin": "margin",
-    "status": "status",
-    "end_time_s": "end_time",
-    "airborne_time_s": "airborne_time_s",
-    "fell_at_s": "fell_at_s",
-    "saturated_fraction": "saturated_fraction",
-    "max_horizontal_error_m": "max_horizontal_error_m",
-    "max_altitude_error_m": "max_altitude_error_m",
-    "max_roll_deg": "max_roll_deg",
-    "max_pitch_deg": "max_pitch_deg",
-    "reason": "reason",
-}
+TABLE = (  # table.csv's columns: the runs' fields, end_time as end_time_s
+    "saturation",
+    "margin",
+    "status",
+    "end_time_s",
+    "airborne_time_s",
+    "fell_at_s",
+    "saturated_fraction",
+    "max_horizontal_error_m",
+    "max_altitude_error_m",
+    "max_roll_deg",
+    "max_pitch_deg",
+    "reason",
+)
 
 
 def overrides_for(margin, flapping=False):
@@ -87,17 +87,15 @@ def experiment(out, margins=MARGINS, build_dir="build", flapping=False, workers=
 
     name = f"thrust-margin{'-flapping' if flapping else ''}"
     spec = parse_spec(spec_text(margins, flapping), Path(f"{name}.toml"))
-    summary, out = campaign(
-        spec, out, workers=workers, keep="all", build_dir=build_dir, extra_outputs=("table.csv", "figure.png")
-    )
+    summary, out = campaign(spec, out, workers=workers, keep="all", build_dir=build_dir)
     import pyarrow.parquet as pq
 
     runs = pq.read_table(out / "runs.parquet").to_pylist()
-    rows = [{column: run.get(field) for column, field in TABLE.items()} for run in runs]
+    rows = [{column: run.get("end_time" if column == "end_time_s" else column) for column in TABLE} for run in runs]
     for row in rows:
         print(
-            f"{row['saturation']:<11} margin {row['margin']:5.2f}: {row['status']:<14} {row['end_time_s']:6.3f} s, "
-            f"airborne {row['airborne_time_s']:6.3f} s, saturated {_percent(row['saturated_fraction'])}, "
+            f"{row['saturation']:<11} margin {row['margin']:5.2f}: {row['status']:<14} {_s(row['end_time_s'])}, "
+            f"airborne {_s(row['airborne_time_s'])}, saturated {_percent(row['saturated_fraction'])}, "
             f"horizontal error {_mm(row['max_horizontal_error_m'])}; {row['reason']}"
         )
     with open(out / "table.csv", "w", newline="") as f:
@@ -106,6 +104,10 @@ def experiment(out, margins=MARGINS, build_dir="build", flapping=False, workers=
         writer.writerows(rows)
     _plot(rows, spec.target, out / "figure.png")
     return summary, rows
+
+
+def _s(x):
+    return "     -  " if x is None else f"{x:6.3f} s"
 
 
 def _percent(x):
@@ -129,7 +131,7 @@ def _plot(rows, scenario, path):
             continue
         margins = np.array([r["margin"] for r in series])
         completed = np.array([r["status"] == "completed" for r in series])
-        airborne = np.array([r["airborne_time_s"] for r in series])
+        airborne = np.array([np.nan if r["airborne_time_s"] is None else r["airborne_time_s"] for r in series])
         top.plot(margins, airborne, "-", color=colour, lw=1, label=mode)
         top.plot(margins[~completed], airborne[~completed], "rx", ms=8)
         saturated = [np.nan if r["saturated_fraction"] is None else 100 * r["saturated_fraction"] for r in series]

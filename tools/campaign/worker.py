@@ -1,10 +1,10 @@
 """What a Dask worker does for a campaign: one task is one flight.
 
 A worker process unpacks the archive and instantiates its FMUs once, then flies run after run
-with them, each FMU reset (fmi2Reset) between flights: 4 ms for the four FMUs where fresh
-instances take 15 ms, with results equal to the bit (tests/test_campaign.py). A flight is
-recorded in memory and written as result.csv only if the campaign keeps it; a flight longer
-than MEMORY_ROWS rows goes to a file in the worker's folder instead. A run that fails is a row
+with them, each FMU reset (fmi2Reset) between flights: about half what fresh instances cost, with
+results equal to the bit (benchmarks/campaign_speed.py, tests/test_campaign.py). A flight is
+recorded in memory and written as result.csv only if the campaign keeps it; a flight of at least
+MEMORY_ROWS rows goes to a file in the worker's folder instead. A run that fails is a row
 with its status and reason: nothing a flight does raises out of `fly`.
 """
 
@@ -41,10 +41,11 @@ def fly(archive: bytes, digest: str, stop_time: float, run: Run, keep: str, fold
             fields, _ = analyse(result, figures, system, spill)
             row.update(fields)
             if keep == "all" or (keep == "failed" and fields["status"] != STATUS_COMPLETED):
+                kept = spill or scratch / f"run-{run.id}.csv"
                 if spill is None:
-                    spill = scratch / f"run-{run.id}.csv"
-                    save_csv(spill, result.columns, result.data)
-                files["result.csv"] = spill.read_bytes()
+                    save_csv(kept, result.columns, result.data)
+                files["result.csv"] = kept.read_bytes()
+                kept.unlink()
         finally:
             if spill is not None:
                 spill.unlink(missing_ok=True)

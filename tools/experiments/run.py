@@ -262,7 +262,7 @@ def _run_elsewhere(host, archive, system, workdir, stop, overrides, recorder, re
     return hosts.run_libcosim(archive, system, stop, STOP_SIGNALS, bar, recorder, request)
 
 
-def check_parameters(archive, system, overrides: dict[str, float] | None, what: str = "--set"):
+def check_parameters(archive, system, overrides: dict[str, float] | None):
     """Refuse a bad or unknown parameter before any host starts: each registered component's model
     is built from its values, so that its own cross-checks run too. Other hosts do not pass on our
     FMUs' refusal, and each would word an unknown name its own way."""
@@ -270,9 +270,9 @@ def check_parameters(archive, system, overrides: dict[str, float] | None, what: 
     for key in overrides or {}:
         component, _, name = key.partition(".")
         if component not in components:
-            raise RunError(f"{what} {key}: no component {component!r} (components: {', '.join(components)})")
+            raise RunError(f"--set {key}: no component {component!r} (components: {', '.join(components)})")
         if name not in components[component].parameters:
-            raise RunError(f"{what} {key}: component {component} has no parameter {name!r} in its parameter set")
+            raise RunError(f"--set {key}: component {component} has no parameter {name!r} in its parameter set")
     for component in system.components:
         if component.name not in REGISTRY:  # a part of someone else's archive: its FMU checks
             continue
