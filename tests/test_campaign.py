@@ -284,6 +284,80 @@ def test_an_existing_cluster_flies_the_same_table_and_survives_a_killed_worker(t
         log.close()
 
 
+CRASHER = '''
+"""A throwaway part whose process dies at t = 0.01 s when `crash` is 1, as an FMU that segfaults."""
+import os
+import signal
+
+from fwmav.components.parameters import Parameter, check
+from fwmav.components.registry import REGISTRY, Component, Port, register
+
+PARAMETERS = (Parameter("period", "s", "sample period", positive=True), Parameter("crash", "1", "1: die", integer=True))
+
+
+class Crasher:
+    def __init__(self, params):
+        self.crash = check(PARAMETERS, params)["crash"]
+
+    def sample(self, t, inputs):
+        if self.crash and t >= 0.01:
+            os.kill(os.getpid(), signal.SIGKILL)
+
+    def outputs(self):
+        return (0.0,)
+
+
+if "crasher" not in REGISTRY:  # in a worker's process, the FMU's import registers it
+    from pathlib import Path
+
+    here = Path(__file__).parent
+    register(Component("crasher", "Crasher", "dies on request", Crasher, PARAMETERS,
+                       inputs=(Port("z", "m", "altitude"),), outputs=(Port("alive", "1", "always 0"),),
+                       sampled=True, defaults={"period": 0.002, "crash": 0},
+                       sources=(here / "crasher_model.py",), wrapper=here / "Crasher.py"),
+             connections=[("plant", "r3", "crasher", "z")])
+'''
+
+
+@pytest.fixture
+def crasher(tmp_path, monkeypatch):
+    """The crasher registered for one test, its FMUs and an archive with it; unregistered after."""
+    from fwmav.components.registry import unregister
+    from fwmav.tools.build import build_fmus
+    from fwmav.tools.ssp.write import pack_archive, write_ssp_folder
+
+    (tmp_path / "crasher_model.py").write_text(CRASHER)
+    (tmp_path / "Crasher.py").write_text(
+        "from fwmav_slave import Fmi2Slave\n\nimport crasher_model  # noqa: F401\n\n\n"
+        'class Crasher(Fmi2Slave):\n    component = "crasher"\n'
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import crasher_model  # noqa: F401  (registers it)
+
+    try:
+        build_fmus(tmp_path / "build")
+        parameters = SCENARIOS["robobee-hover"].parameters()
+        write_ssp_folder(
+            tmp_path / "ssp", tmp_path / "build" / "fmus", {"robobee-hover": parameters}, "robobee-hover", 0.05
+        )
+        archive = tmp_path / "crasher.ssp"
+        pack_archive(archive, tmp_path / "ssp", tmp_path / "build" / "fmus", "robobee-hover", parameters, 0.05)
+        yield archive
+    finally:
+        unregister("crasher")
+        monkeypatch.delitem(sys.modules, "crasher_model")
+
+
+@pytest.mark.slow
+def test_a_run_that_kills_its_worker_is_flown_once_more_then_recorded_as_an_error(tmp_path, crasher):
+    spec = write_spec(tmp_path, f'target = "{crasher}"\nstop_time = 0.05\n[grid]\n"crasher.crash" = [0, 1, 0]\n')
+    summary, out = campaign(spec, tmp_path / "out", workers=2, build_dir=tmp_path / "build")
+    rows = pq.read_table(out / "runs.parquet").to_pylist()
+    assert [row["status"] for row in rows] == ["completed", "error", "completed"]
+    assert "its worker died each time it was flown" in rows[1]["reason"]
+    assert summary["status"] == "completed" and summary["counts"] == {"completed": 2, "error": 1}
+
+
 STOPS = {  # how the command is stopped: (signal, to its whole process group as a terminal's Ctrl-C, exit code)
     "ctrl-c": (signal.SIGINT, True, 130),
     "sigterm": (signal.SIGTERM, False, 143),
