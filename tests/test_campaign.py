@@ -9,6 +9,7 @@ import sqlite3
 import subprocess
 import sys
 import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -126,6 +127,11 @@ REFUSALS = {
     ),
     "a seed varied with per-run seeds": ('[grid]\n"mocap.seed" = [1, 2]', "mocap.seed varies in the spec"),
     "not TOML": ("runs = = 3", "not a TOML file"),
+    "a number no double holds": (f'[grid]\n"plant.m" = [{10**400}]', "grid.plant.m: plant.m = 1000"),
+    "a relative draw of a parameter that is 0": (
+        '[random]\n"plant.tau_offset1" = {distribution = "normal", mean = 1.0, std = 0.1, relative = true}',
+        "random.plant.tau_offset1: relative to the target's value 0, every draw is 0",
+    ),
     "a label named as a field of the row": (
         '[grid.x]\nid = [1, 2]\n"plant.m" = [7e-5, 8e-5]',
         "grid.x: the label 'id' is a field of every run's row",
@@ -141,11 +147,11 @@ REFUSALS = {
 def test_a_bad_spec_is_refused_by_name_before_any_worker_starts(tmp_path, build_dir, capsys, case):
     text, message = REFUSALS[case]
     spec = write_spec(tmp_path, f'target = "robobee-hover"\nstop_time = 1.0\n{text}\n')
-    out = tmp_path / "out"
+    out = tmp_path / "deep" / "er" / "out"
     assert main(["campaign", str(spec), "--out", str(out), "--build", str(build_dir), "--workers", "1"]) == 1
     err = capsys.readouterr().err
     assert message in err and str(spec) in err and len(err.strip().splitlines()) == 1, err
-    assert not out.exists()  # refused before its first run: nothing written
+    assert list(tmp_path.iterdir()) == [spec]  # refused before its first run: no folder, not even its parents
 
 
 def test_a_scheduler_that_does_not_answer_is_named_with_the_time_waited(tmp_path, build_dir, capsys):
@@ -160,6 +166,37 @@ def test_a_scheduler_that_does_not_answer_is_named_with_the_time_waited(tmp_path
     err = capsys.readouterr().err
     assert f"--scheduler {address}: no Dask scheduler answered within 2 s" in err
     assert not (tmp_path / "out").exists()  # nothing flown, nothing written
+
+
+def test_a_scheduler_without_workers_is_named_before_anything_is_written(tmp_path, build_dir, capsys):
+    log = open(tmp_path / "dask.log", "w")
+    scheduler = dask_process("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                             "--scheduler-file", str(tmp_path / "s.json"), log=log)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 60
+        while not (tmp_path / "s.json").exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        address = json.loads((tmp_path / "s.json").read_text())["address"]
+        args = ["campaign", str(write_spec(tmp_path)), "--out", str(tmp_path / "out"), "--build", str(build_dir)]
+        assert main([*args, "--scheduler", address, "--timeout", "1"]) == 1
+        assert f"--scheduler {address}: no worker joined it within 1 s" in capsys.readouterr().err
+        assert not (tmp_path / "out").exists()
+    finally:
+        os.killpg(scheduler.pid, signal.SIGTERM)
+        scheduler.wait(timeout=60)
+        log.close()
+
+
+def test_a_corrupt_fmu_in_the_archive_is_refused_before_any_worker_starts(tmp_path, build_dir, capsys):
+    archive = tmp_path / "bad.ssp"
+    with zipfile.ZipFile(build_dir / "ssp" / "robobee-hover.ssp") as good, zipfile.ZipFile(archive, "w") as bad:
+        for member in good.infolist():
+            data = good.read(member)
+            bad.writestr(member, data[:1000] if member.filename.endswith("Controller.fmu") else data)
+    spec = write_spec(tmp_path, 'target = "bad.ssp"\nstop_time = 0.05\n')
+    assert main(["campaign", str(spec), "--out", str(tmp_path / "out"), "--build", str(build_dir)]) == 1
+    err = capsys.readouterr().err
+    assert "Controller.fmu" in err and str(spec) in err and not (tmp_path / "out").exists()
 
 
 def test_a_folder_of_another_campaign_is_refused(tmp_path, build_dir, capsys):
@@ -179,6 +216,16 @@ def test_every_shipped_campaign_spec_passes_its_checks(tmp_path, build_dir, ship
     archive, _ = resolve(spec.target, build_dir)
     runs = check_runs(spec, archive, open_system(archive, tmp_path / "system"))
     assert len(runs) == spec.size > 1
+
+
+def test_a_normal_truncated_far_in_its_upper_tail_is_drawn_there():
+    spec = parse_spec(
+        'target = "robobee-hover"\nruns = 50\n[random]\n'
+        '"plant.m" = {distribution = "normal", mean = 1.0, std = 0.01, low = 1.09, high = 1.2}\n',
+        Path("s.toml"),
+    )
+    drawn = [r.values["plant.m"] for r in spec.runs({})]
+    assert all(1.09 <= x <= 1.2 for x in drawn) and np.mean(drawn) < 1.1  # hugging the truncation
 
 
 def test_a_lognormal_may_vary_a_parameter_that_must_be_positive(tmp_path, build_dir):
@@ -358,6 +405,21 @@ def test_a_run_that_kills_its_worker_is_flown_once_more_then_recorded_as_an_erro
     assert summary["status"] == "completed" and summary["counts"] == {"completed": 2, "error": 1}
 
 
+@pytest.mark.slow
+def test_ctrl_c_while_the_local_cluster_starts_interrupts_the_campaign_and_no_worker(tmp_path, build_dir):
+    argv = [sys.executable, "-m", "fwmav.tools.cli", "campaign", str(write_spec(tmp_path)), "--out",
+            str(tmp_path / "out"), "--workers", "2", "--build", str(build_dir)]  # fmt: skip
+    command = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 60
+    while not (tmp_path / "out" / ".work" / "dask").exists() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    time.sleep(0.3)  # the workers' processes are starting
+    os.killpg(command.pid, signal.SIGINT)
+    _, stderr = command.communicate(timeout=120)
+    assert command.returncode == 130 and "Traceback" not in stderr, stderr
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["status"] == "interrupted"
+
+
 STOPS = {  # how the command is stopped: (signal, to its whole process group as a terminal's Ctrl-C, exit code)
     "ctrl-c": (signal.SIGINT, True, 130),
     "sigterm": (signal.SIGTERM, False, 143),
@@ -372,13 +434,19 @@ def test_a_stopped_campaign_keeps_its_runs_and_the_same_command_completes_it(tmp
     spec = write_spec(tmp_path)
     argv = [sys.executable, "-m", "fwmav.tools.cli", "campaign", str(spec), "--out", str(tmp_path / "out"),
             "--workers", "2", "--build", str(build_dir)]  # fmt: skip
-    command = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    (tmp_path / "tmp").mkdir()
+    env = {**os.environ, "TMPDIR": str(tmp_path / "tmp")}
+    command = subprocess.Popen(
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, env=env
+    )
     wait_for_rows(tmp_path / "out" / "runs.sqlite", 2, command)
     workers = psutil.Process(command.pid).children(recursive=True)
     assert len(workers) >= 2
     os.killpg(command.pid, number) if group else command.send_signal(number)
     _, stderr = command.communicate(timeout=120)
     assert command.returncode == code, stderr
+    assert "Traceback" not in stderr  # no worker took the Ctrl-C as its own
+    assert list((tmp_path / "tmp").iterdir()) == []  # nothing written outside the campaign's folder
     psutil.wait_procs(workers, timeout=30)  # a worker whose command was killed outright ends too
     assert not [w for w in workers if w.is_running() and w.status() != psutil.STATUS_ZOMBIE]
     kept = sqlite3.connect(tmp_path / "out" / "runs.sqlite").execute("SELECT count(*) FROM runs").fetchone()[0]

@@ -15,9 +15,7 @@ import logging
 import math
 import os
 import shutil
-import signal
 import sqlite3
-import threading
 import time
 import uuid
 from contextlib import contextmanager
@@ -28,10 +26,10 @@ from fwmav.tools.campaign import CampaignError
 from fwmav.tools.campaign.report import Progress, plot_campaign, summarize_campaign, write_json
 from fwmav.tools.campaign.spec import CampaignSpec, SpecError, read_spec
 from fwmav.tools.campaign.store import Store
-from fwmav.tools.campaign.worker import fly
+from fwmav.tools.campaign.worker import fly, held
 from fwmav.tools.cosim.interrupt import EXIT_CODES as SIGNAL_EXIT_CODES
 from fwmav.tools.cosim.interrupt import stop_on_signals
-from fwmav.tools.cosim.master import MasterError, schedule
+from fwmav.tools.cosim.master import MasterError, open_fmu, schedule
 from fwmav.tools.cosim.recording import STATUS_COMPLETED, STATUS_ERROR, STATUS_INTERRUPTED, STATUS_RUNNING
 from fwmav.tools.experiments.resultfolder import FolderError, FolderLock, checked_out, foreign_file
 from fwmav.tools.experiments.run import RunError, check_parameters, resolve
@@ -81,8 +79,11 @@ def campaign(
     foreign = foreign_file(out, OUTPUTS)
     if foreign:
         raise FolderError(f"{out}: holds {foreign!r}, which is not a campaign's; give another --out")
-    created = not out.exists()
-    out.mkdir(parents=True, exist_ok=True)
+    created = [folder for folder in (out, *out.parents) if not folder.exists()]  # removed again if refused
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise FolderError(f"--out {out}: cannot write there ({error.strerror or error})") from None
     lock = FolderLock(out)
     lock.acquire()
     work = (out / ".work").absolute()
@@ -97,8 +98,11 @@ def campaign(
             if stop is None:
                 raise SpecError(f"{spec.path}: stop_time: {archive} has none; give one")
             schedule(system).ticks(stop)
+            for index, component in enumerate(system.components):  # as a worker will, before any starts
+                open_fmu(component, work / "checked" / f"fmu{index}")
         except (SspError, MasterError) as error:
-            raise CampaignError(f"{spec.path}: {archive}: {error}") from None
+            named = str(error) if str(archive) in str(error) else f"{archive}: {error}"
+            raise CampaignError(f"{spec.path}: {named}") from None
         runs = check_runs(spec, archive, system)
         digest = hashlib.sha256(archive.read_bytes()).hexdigest()
         store_created = not (out / "runs.sqlite").exists()
@@ -116,9 +120,10 @@ def campaign(
         shutil.rmtree(work, ignore_errors=True)
         if store is not None:
             store.close()
-        if created and not any(out.iterdir()):
-            out.rmdir()
         lock.release()
+        for folder in created:  # the deepest first: those this command made, if left empty
+            if folder.is_dir() and not any(folder.iterdir()):
+                folder.rmdir()
 
 
 def check_runs(spec: CampaignSpec, archive: Path, system) -> list:
@@ -152,6 +157,8 @@ def check_runs(spec: CampaignSpec, archive: Path, system) -> list:
         if declared.integer:
             raise SpecError(f"{where}: {declared.name} is an Integer; vary it in [grid]")
         low, high = draw.support()
+        if draw.relative and nominal[draw.key] == 0:
+            raise SpecError(f"{where}: relative to the target's value 0, every draw is 0; give absolute values")
         if draw.relative:
             low, high = sorted((low * nominal[draw.key], high * nominal[draw.key]))
         if draw.distribution == "lognormal":  # open at 0: never 0 itself
@@ -250,11 +257,13 @@ def exit_code(summary: dict) -> int:
 
 def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, total):
     """Submit every run, record each as it finishes; return (runs recorded, None or (status, reason))."""
-    from distributed import as_completed
+    from distributed import as_completed, wait
     from distributed.scheduler import KilledWorker
 
-    data = client.scatter(archive.read_bytes(), broadcast=True)
     token = uuid.uuid4().hex[:8]
+    data = client.submit(held, archive.read_bytes(), key=f"fwmav-{token}-archive", pure=False)
+    wait(data)
+    client.replicate([data])  # on every worker, so that no worker is preferred for holding it
     by_key = {}
     for run in todo:
         future = client.submit(fly, data, digest, stop, run, keep, key=f"fwmav-{token}-{run.id}", pure=False)
@@ -301,7 +310,7 @@ def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, to
         return flown, (STATUS_ERROR, f"{type(error).__name__}: {error}")
     finally:
         progress.close()
-        client.cancel([future for future, _ in by_key.values()])
+        client.cancel([future for future, _ in by_key.values()] + [data])
     return flown, None
 
 
@@ -316,14 +325,27 @@ def _keep_files(folder, files, row):
 @contextmanager
 def _client(todo, workers, scheduler, local_directory, timeout):
     """A Dask client: on the cluster at `scheduler`, or on a LocalCluster of `workers` processes
-    (default one per core), its files under `local_directory`; None when there is nothing `todo`."""
+    (default one per core), Dask's files under `local_directory`; None when there is nothing `todo`."""
     if not todo:
         yield None
         return
     import dask
+
+    with dask.config.set({"temporary-directory": str(local_directory)}):  # its scratch space and lock files
+        client, cluster = _connect(workers, scheduler, local_directory, timeout)
+        try:
+            yield client
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+
+
+def _connect(workers, scheduler, local_directory, timeout):
+    """(client, the LocalCluster or None)."""
+    import dask
     from distributed import Client, LocalCluster
 
-    cluster = None
     if scheduler:
         try:
             client = Client(scheduler, timeout=timeout)
@@ -333,42 +355,25 @@ def _client(todo, workers, scheduler, local_directory, timeout):
             raise CampaignError(
                 f"--scheduler {scheduler}: no Dask scheduler answered within {timeout:g} s ({error})"
             ) from None
-    else:
-        local = {
-            "distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
-            "distributed.scheduler.worker-saturation": 1.0,  # a worker holds only the run it flies
-        }
-        with dask.config.set(local), _ctrl_c_held():
-            cluster = LocalCluster(
-                n_workers=workers or os.cpu_count() or 1,
-                threads_per_worker=1,
-                processes=True,
-                host="127.0.0.1",
-                scheduler_port=0,
-                dashboard_address="127.0.0.1:0",  # its HTTP server (health, metrics) at a free port
-                local_directory=str(local_directory),
-                silence_logs=logging.ERROR,
-            )
-        client = Client(cluster)
-    try:
-        yield client
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-
-
-@contextmanager
-def _ctrl_c_held():
-    """Ctrl-C reaches every process of the terminal's group. SIGINT is blocked while the local
-    cluster starts: its workers, and the threads that later restart them, inherit the blocked
-    mask, so the command alone decides to stop; a Ctrl-C meanwhile reaches the command when the
-    block ends."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        try:
+            client.wait_for_workers(1, timeout=timeout)
+        except (OSError, TimeoutError):
+            client.close()
+            raise CampaignError(f"--scheduler {scheduler}: no worker joined it within {timeout:g} s") from None
+        return client, None
+    local = {
+        "distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
+        "distributed.scheduler.worker-saturation": 1.0,  # a worker holds only the run it flies
+    }
+    with dask.config.set(local):
+        cluster = LocalCluster(
+            n_workers=workers or os.cpu_count() or 1,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            scheduler_port=0,
+            dashboard_address="127.0.0.1:0",  # its HTTP server (health, metrics) at a free port
+            local_directory=str(local_directory),
+            silence_logs=logging.ERROR,
+        )
+    return Client(cluster), cluster

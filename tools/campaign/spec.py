@@ -264,8 +264,15 @@ def _draws(random, where):
         low, high = draw.support()
         if not low < high:
             raise SpecError(f"{where}: {label}: low = {low!r} must be below high = {high!r}")
-        if kind == "normal" and not norm.cdf(high, arguments["mean"], arguments["std"]) > norm.cdf(
-            low, arguments["mean"], arguments["std"]
+        mean, std = arguments.get("mean"), arguments.get("std")
+        if (
+            kind == "normal"
+            and not (  # the mass in [low, high], from the tail it lies in, without round-off
+                norm.sf(low, mean, std) - norm.sf(high, mean, std)
+                if low > mean
+                else norm.cdf(high, mean, std) - norm.cdf(low, mean, std)
+            )
+            > 0
         ):
             raise SpecError(f"{where}: {label}: [low, high] lies where the normal has no probability")
         draws.append(draw)
@@ -273,8 +280,10 @@ def _draws(random, where):
 
 
 def is_number(value) -> bool:
-    """A TOML integer or float (not a boolean)."""
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
+    """A TOML integer or float (not a boolean) that a double holds."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    return isinstance(value, float) or abs(value) <= 2**1023
 
 
 def _kind(value):

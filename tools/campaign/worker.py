@@ -61,6 +61,12 @@ def fly(archive: bytes, digest: str, stop_time: float, run: Run, keep: str, fold
     return row
 
 
+def held(data: bytes) -> bytes:
+    """The archive as a task's result: should every worker holding it die, Dask computes it again
+    from the task (scattered data would be lost, and every run after with it)."""
+    return data
+
+
 def _rig(archive, digest, folder):
     """(system, entered Master, scratch folder) for the archive, loaded on the first run."""
     if _RIG.get("digest") != digest:
