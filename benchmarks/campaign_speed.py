@@ -3,7 +3,8 @@ the per-run overhead with warm workers (everything that is not the flight's own 
 
     python benchmarks/campaign_speed.py [--runs 8] [--build build] [--thousand]
 
-The two campaigns run here one after the other. From each run's row (its start, task time and
+The 1- and 2-worker campaigns run here alternately, `--repeats` times each (this machine is shared:
+the ratio is taken pair by pair, and the median pair is printed). From each run's row (its start, task time and
 flight loop time, and its worker): the overhead of a run on a warm worker (every run after the
 worker's first, which unpacks and instantiates the FMUs) is its task time less its flight loop
 (reset, initialisation, the summary's analysis) plus the gap before the worker's next task starts
@@ -91,16 +92,21 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", type=int, default=8, help="flights per campaign (default 8)")
     parser.add_argument("--build", default="build")
+    parser.add_argument("--repeats", type=int, default=3, help="pairs of campaigns (default 3)")
     parser.add_argument("--thousand", action="store_true", help="also fly 1,000 runs with 2 workers")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as folder:
         reset, fresh = reuse(args.build, folder)
         print(f"reuse of the four FMUs between runs: fmi2Reset {reset:.1f} ms, fresh instances {fresh:.1f} ms "
               f"({fresh / reset:.1f} x); both fly the fresh flight to the bit")  # fmt: skip
-        figures = {workers: fly(args.runs, workers, args.build, folder) for workers in (1, 2)}
+        pairs = [{w: fly(args.runs, w, args.build, Path(folder) / str(i)) for w in (1, 2)} for i in range(args.repeats)]
+        pairs.sort(key=lambda pair: pair[2]["per_hour"] / pair[1]["per_hour"])
+        for i, pair in enumerate(pairs):
+            print(f"pair {i + 1}: 2 workers / 1 worker = {pair[2]['per_hour'] / pair[1]['per_hour']:.2f} x")
+        figures = pairs[len(pairs) // 2]
         for workers, f in figures.items():
             print(
-                f"{workers} worker(s): {args.runs} flights, {f['per_hour']:.0f} flights/h (whole command "
+                f"median pair, {workers} worker(s): {args.runs} flights, {f['per_hour']:.0f} flights/h (whole command "
                 f"{f['command']:.1f} s); flight loop {f['flight']:.2f} s, per-run overhead on a warm worker "
                 f"{1000 * f['overhead']:.0f} ms = {100 * f['overhead'] / f['flight']:.1f} % of the flight"
             )
