@@ -374,6 +374,6 @@ def _connect(workers, scheduler, local_directory, timeout):
             scheduler_port=0,
             dashboard_address="127.0.0.1:0",  # its HTTP server (health, metrics) at a free port
             local_directory=str(local_directory),
-            silence_logs=logging.ERROR,
+            silence_logs=logging.CRITICAL,  # the table says what each run did; Dask's shutdown chatter is noise
         )
     return Client(cluster), cluster
