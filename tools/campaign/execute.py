@@ -261,17 +261,16 @@ def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, to
     from distributed.scheduler import KilledWorker
 
     token = uuid.uuid4().hex[:8]
-    data = client.submit(held, archive.read_bytes(), key=f"fwmav-{token}-archive", pure=False)
-    wait(data)
-    client.replicate([data])  # on every worker, so that no worker is preferred for holding it
-    by_key = {}
-    for run in todo:
-        future = client.submit(fly, data, digest, stop, run, keep, key=f"fwmav-{token}-{run.id}", pure=False)
-        by_key[future.key] = (future, run)
-    pending = as_completed([future for future, _ in by_key.values()])
+    by_key, data, flown = {}, None, 0
     progress = Progress(total, total - len(todo))
-    flown = 0
     try:
+        data = client.submit(held, archive.read_bytes(), key=f"fwmav-{token}-archive", pure=False)
+        wait(data)
+        client.replicate([data])  # on every worker, so that no worker is preferred for holding it
+        for run in todo:
+            future = client.submit(fly, data, digest, stop, run, keep, key=f"fwmav-{token}-{run.id}", pure=False)
+            by_key[future.key] = (future, run)
+        pending = as_completed([future for future, _ in by_key.values()])
         while not pending.is_empty():
             if request.signal is not None:
                 return flown, None
@@ -310,7 +309,7 @@ def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, to
         return flown, (STATUS_ERROR, f"{type(error).__name__}: {error}")
     finally:
         progress.close()
-        client.cancel([future for future, _ in by_key.values()] + [data])
+        client.cancel([future for future, _ in by_key.values()] + ([data] if data is not None else []))
     return flown, None
 
 

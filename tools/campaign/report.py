@@ -99,6 +99,8 @@ def plot_campaign(rows: list[dict], axes, title: str, path: Path):
         values = values[np.isfinite(values)]
         if len(values):
             panel.hist(values, bins=min(50, max(5, int(math.sqrt(len(values))))), color="C0")
+        else:
+            _none(panel)
         panel.set_xlabel(metric, fontsize=8)
         panel.set_ylabel("runs")
     for line, axis in zip(panels[1:], axes):
@@ -114,6 +116,8 @@ def plot_campaign(rows: list[dict], axes, title: str, path: Path):
             high = [np.quantile(s, 0.95) if len(s) else np.nan for s in spread]
             panel.fill_between(x, low, high, color="C0", alpha=0.3, lw=0)
             panel.plot(x, median, "o-", color="C0", ms=3)
+            if all(np.isnan(median)):
+                _none(panel)
             panel.set_xticks(x, labels, fontsize=7, rotation=30)
             panel.set_xlabel(name, fontsize=8)
             panel.set_ylabel(metric, fontsize=8)
@@ -123,6 +127,11 @@ def plot_campaign(rows: list[dict], axes, title: str, path: Path):
     fig.savefig(partial, dpi=80)
     plt.close(fig)
     os.replace(partial, path)
+
+
+def _none(panel):
+    panel.text(0.5, 0.5, "no run has this figure\n(none was airborne)", ha="center", va="center",
+               transform=panel.transAxes, fontsize=8, color="0.4")  # fmt: skip
 
 
 def _share(panel, rows, axis, labels):

@@ -23,16 +23,16 @@ MEMORY_ROWS = 400_000  # rows (200 s at 2 kHz, about 150 MB at the rig's 47 colu
 _RIG = {}  # this worker process's loaded FMUs: {"digest": ..., "system": ..., "master": ...}
 
 
-def fly(archive: bytes, digest: str, stop_time: float, run: Run, keep: str, folder: str | None = None) -> dict:
-    """Fly one run with this worker's FMUs for the archive (its bytes and sha256); return its row:
-    id, seed, the varied values, the flight's summary fields, the worker, when the task started and
-    how long it took, and
-    under "files" the result.csv text if `keep` ("none", "failed", "all") keeps it."""
+def fly(archive: bytes, digest: str, stop_time: float, run: Run, keep: str) -> dict:
+    """Fly one run on this Dask worker with its FMUs for the archive (its bytes and sha256); return
+    its row: id, seed, the varied values, the flight's summary fields, the worker, when the task
+    started and how long it took, and under "files" the result.csv text if `keep` ("none",
+    "failed", "all") keeps it."""
     started, started_at = time.perf_counter(), time.time()
     row = {"id": run.id, "seed": run.seed, **run.values}
     files = {}
     try:
-        system, master, scratch = _rig(archive, digest, folder)
+        system, master, scratch = _rig(archive, digest)
         figures = FlightFigures()
         spill = scratch / f"run-{run.id}.csv" if master.schedule.ticks(stop_time) >= MEMORY_ROWS else None
         recorder = Recorder(spill, [figures]) if spill else Recorder(None, [figures], keep_rows=None)
@@ -54,7 +54,7 @@ def fly(archive: bytes, digest: str, stop_time: float, run: Run, keep: str, fold
     except Exception as error:  # a run that cannot fly is a row; the next one loads the FMUs afresh
         _drop()
         row.update(status=STATUS_ERROR, reason=f"{type(error).__name__}: {error}")
-    row["worker"] = _worker_name()
+    row["worker"] = _worker().address
     row["started_at"] = started_at  # s since the epoch: the campaign's timeline
     row["task_time_s"] = time.perf_counter() - started
     row["files"] = files
@@ -67,11 +67,11 @@ def held(data: bytes) -> bytes:
     return data
 
 
-def _rig(archive, digest, folder):
+def _rig(archive, digest):
     """(system, entered Master, scratch folder) for the archive, loaded on the first run."""
     if _RIG.get("digest") != digest:
         _drop()
-        scratch = Path(folder) if folder else Path(_worker().local_directory) / "fwmav" / digest[:16]
+        scratch = Path(_worker().local_directory) / "fwmav" / digest[:16]
         shutil.rmtree(scratch, ignore_errors=True)
         scratch.mkdir(parents=True)
         (scratch / "system.ssp").write_bytes(archive)
@@ -93,10 +93,3 @@ def _worker():
     from distributed import get_worker
 
     return get_worker()
-
-
-def _worker_name() -> str:
-    try:
-        return _worker().address
-    except ValueError:  # called outside a Dask worker
-        return "local"
