@@ -18,7 +18,7 @@ wrench enters RK4 at each internal step's start, middle and end, where the wings
 State: r (m, inertial), v = r' (m/s, inertial), q (body to inertial), w (rad/s, body).
 """
 
-from math import ceil, isfinite
+from math import ceil, exp, isfinite
 
 from . import quaternion as quat
 from . import wings
@@ -52,6 +52,13 @@ PARAMETERS = (
             maximum=1,
             integer=True,
         ),
+        Parameter(
+            "lift_lag",
+            "s",
+            "time constant of the first-order lag from the commanded to the delivered wrench (level 0; 0: none)",
+            minimum=0.0,
+            maximum=1.0,
+        ),
         Parameter("dt_internal", "s", "largest internal integration step (RK4)", minimum=1e-6, maximum=0.01),
         Parameter("period", "s", "communication step the plant is designed for", positive=True),
     )
@@ -71,6 +78,13 @@ class Plant:
         self.tau_offset = (p["tau_offset1"], p["tau_offset2"], p["tau_offset3"])
         self.M_true = matrix(p, "M_true")
         self.wings = wings.Wings(p) if p["wing_model"] == WING_FLAPPING else None
+        self.lift_lag = p["lift_lag"]
+        if self.lift_lag > 0 and self.wings is not None:
+            raise ValueError(
+                f"parameter lift_lag = {self.lift_lag!r} s: the lag is the stroke-averaged wings' (wing_model 0); "
+                f"the flapping wings have their own dynamics"
+            )
+        self.delivered = [0.0, 0.0, 0.0, 0.0]  # the channels the wings deliver, behind the commanded ones
         self.constants = (self.m, *self.J, self.b_w, self.z_w, self.c_yaw, *self.tau_offset)
         self.dt_internal = p["dt_internal"]
         # state = (r, v, q, w): 13 floats, one list, so that a step packs nothing
@@ -119,7 +133,9 @@ class Plant:
             raise ValueError(f"non-finite {'wing command' if self.wings is None else 'drive voltage'} {tuple(held)}")
         n = max(1, ceil(h / self.dt_internal - 1e-9))
         dt = h / n
-        if self.wings is None:
+        if self.wings is None and self.lift_lag > 0:
+            wrenches = self._lagged_wrenches(a, h, n)
+        elif self.wings is None:
             wrenches = [self.averaged_wrench(a)] * (2 * n + 1)
         else:
             wrenches = self.wings.advance(u, h, n)
@@ -132,6 +148,19 @@ class Plant:
             if self.state[2] <= 0.0:
                 self._touch_down()
         self.wrench = wrenches[-1]
+
+    def _lagged_wrenches(self, a, h, n):
+        """Level 0 with the lift lag: the delivered channels d follow the held command a as
+        d' = (a - d) / lift_lag, solved exactly, d(t) = a + (d0 - a) exp(-t / lift_lag); the wrench
+        of d at every half internal step, where RK4 takes it."""
+        d0 = self.delivered
+        wrenches = []
+        for k in range(2 * n + 1):
+            decay = exp(-k * h / (2 * n) / self.lift_lag)
+            wrenches.append(self.averaged_wrench([x + (y - x) * decay for x, y in zip(a, d0)]))
+        decay = exp(-h / self.lift_lag)
+        self.delivered = [x + (y - x) * decay for x, y in zip(a, d0)]
+        return wrenches
 
     def advance(self, h, inputs):
         """The registry's interface: inputs (a1..a4, u1..u4) held over h seconds."""

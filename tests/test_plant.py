@@ -7,7 +7,7 @@ import pytest
 
 from fwmav.components import quaternion as quat
 from fwmav.components.plant import G, Plant
-from fwmav.components.robots import bee_plus, robobee
+from fwmav.components.robots import bee_plus, robobee, with_flapping_wings
 
 
 def make(robot=robobee, drag=True, **changes):
@@ -110,6 +110,35 @@ def test_a_robot_that_lands_tilted_stands_upright_on_its_legs_with_its_heading()
     q0, q1, q2, q3 = plant.q
     assert q1 == q2 == 0.0 and quat.tilt_cosine(plant.q) == pytest.approx(1.0, abs=1e-15)
     assert quat.yaw_of(plant.q) == pytest.approx(quat.yaw_of(tilted), abs=1e-12)
+
+
+def test_the_lift_lag_delivers_a_commanded_step_as_a_first_order_lag():
+    plant = in_air(make(lift_lag=0.004))
+    a = hover_command(plant)
+    thrust = plant.averaged_wrench(a)[2]
+    for step in range(1, 41):
+        plant.step(a, [0.0] * 4, 0.0005)
+        assert plant.wrench[2] == pytest.approx(thrust * (1 - math.exp(-step * 0.0005 / 0.004)), rel=1e-12)
+
+
+def test_a_lagged_thrust_step_moves_the_body_as_its_integral_says():
+    tau, t = 0.004, 0.05
+    plant = in_air(make(drag=False, lift_lag=tau))
+    a = [1.5 * x for x in hover_command(plant)]
+    thrust = plant.averaged_wrench(a)[2]
+    run(plant, a, t)
+    lagged = t - tau * (1 - math.exp(-t / tau))  # the integral of 1 - exp(-t / tau)
+    # RK4 of a quadrature is Simpson's rule: its error is h^4 / 2880 times the integral of the 4th derivative
+    simpson = thrust / plant.m * 0.0005**4 / 2880 * (1 - math.exp(-t / tau)) / tau**3
+    assert abs(plant.v[2] - (thrust / plant.m * lagged - G * t)) <= 1.5 * simpson
+    assert plant.v[2] < thrust / plant.m * t - G * t  # behind the climb without the lag
+
+
+def test_the_lift_lag_is_refused_with_the_flapping_wings():
+    p = with_flapping_wings(robobee())["plant"]
+    p["lift_lag"] = 0.004
+    with pytest.raises(ValueError, match="lift_lag = 0.004 s: the lag is the stroke-averaged wings'"):
+        Plant(p)
 
 
 def test_drag_opposes_lateral_motion_and_pitches_the_body():

@@ -264,6 +264,7 @@ def parameter_set(*, drive, m, J, b_w, z_w, c_yaw, M, a_min, a_max, G_stroke, U_
             "r2_start": 0.0,
             "yaw_start": 0.0,
             "wing_model": WING_AVERAGED,
+            "lift_lag": 0.0,  # the paper's rig; an as-built robot's is about 4 ms (docs/model.md)
             "dt_internal": 0.0005,
             "period": 0.0005,
             **matrix_values(M, "M_true"),
