@@ -1,7 +1,7 @@
 """What a Dask worker does for a campaign: one task is one flight.
 
 A worker process unpacks the archive and instantiates its FMUs once, then flies run after run
-with them, each FMU reset (fmi2Reset) between flights: about half what fresh instances cost, with
+with them, each FMU reset (fmi2Reset) between flights: a third to a half of what fresh instances cost, with
 results equal to the bit (benchmarks/campaign_speed.py, tests/test_campaign.py). A flight is
 recorded in memory and written as result.csv only if the campaign keeps it; a flight of at least
 MEMORY_ROWS rows goes to a file in the worker's folder instead. A run that fails is a row
