@@ -47,7 +47,8 @@ def test_a_signal_mid_flight_stops_at_a_tick_and_keeps_every_file(fwmav, build_d
     assert process.wait(timeout=60) == code
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted" and summary["signal"] == signal.Signals(sent).name
-    assert 2 * BLOCK_ROWS * BASE <= summary["end_time"] < 20.0
+    # the signal came once 2 blocks, ticks 0 .. 2 BLOCK_ROWS - 1, were written: it stops at that tick or later
+    assert (2 * BLOCK_ROWS - 1) * BASE <= summary["end_time"] < 20.0
     header, data = rows_of(out / "result.csv")
     assert header[0] == "time" and len(header) == data.shape[1]
     # every base tick up to the one it stopped at, ticks exact
