@@ -172,9 +172,10 @@ def check_runs(spec: CampaignSpec, archive: Path, system) -> list:
                     f"({error}); truncate it (low, high) or choose another distribution"
                 ) from None
     runs = spec.runs(nominal)
+    check_parameters(archive, system, {})  # the target's own values, once; then each run's changes
     for run in runs:
         try:
-            check_parameters(archive, system, run.overrides)
+            check_parameters(archive, system, run.overrides, only={key.split(".", 1)[0] for key in run.overrides})
         except RunError as error:
             raise SpecError(f"{spec.path}: run {run.id} ({_values(run)}): {error}") from None
     return runs

@@ -262,10 +262,10 @@ def _run_elsewhere(host, archive, system, workdir, stop, overrides, recorder, re
     return hosts.run_libcosim(archive, system, stop, STOP_SIGNALS, bar, recorder, request)
 
 
-def check_parameters(archive, system, overrides: dict[str, float] | None):
+def check_parameters(archive, system, overrides: dict[str, float] | None, only: set | None = None):
     """Refuse a bad or unknown parameter before any host starts: each registered component's model
-    is built from its values, so that its own cross-checks run too. Other hosts do not pass on our
-    FMUs' refusal, and each would word an unknown name its own way."""
+    (or those named in `only`) is built from its values, so that its own cross-checks run too. Other
+    hosts do not pass on our FMUs' refusal, and each would word an unknown name its own way."""
     components = {c.name: c for c in system.components}
     for key in overrides or {}:
         component, _, name = key.partition(".")
@@ -273,8 +273,8 @@ def check_parameters(archive, system, overrides: dict[str, float] | None):
             raise RunError(f"--set {key}: no component {component!r} (components: {', '.join(components)})")
         if name not in components[component].parameters:
             raise RunError(f"--set {key}: component {component} has no parameter {name!r} in its parameter set")
-    for component in system.components:
-        if component.name not in REGISTRY:  # a part of someone else's archive: its FMU checks
+    for component in system.components:  # a part of someone else's archive is left to its FMU
+        if component.name not in REGISTRY or (only is not None and component.name not in only):
             continue
         for name, (kind, _) in component.parameters.items():
             if kind not in ("Real", "Integer"):
