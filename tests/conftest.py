@@ -7,8 +7,10 @@ not hosts"` is the quick suite.
 """
 
 import importlib
+import sqlite3
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -63,3 +65,23 @@ def fwmav(build_dir):
         )
 
     return start
+
+
+@pytest.fixture
+def wait_for_runs():
+    """`wait_for_runs(store, count, process)`: wait until the campaign store `runs.sqlite` holds
+    `count` runs, while `process` runs."""
+
+    def wait(store, count, process, timeout=120):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            assert process.poll() is None, "the campaign ended before it was stopped"
+            try:
+                if sqlite3.connect(store).execute("SELECT count(*) FROM runs").fetchone()[0] >= count:
+                    return
+            except sqlite3.Error:  # not created yet
+                pass
+            time.sleep(0.1)
+        raise AssertionError(f"{store}: fewer than {count} runs after {timeout} s")
+
+    return wait

@@ -283,21 +283,10 @@ def dask_process(*argv, log):
     )
 
 
-def wait_for_rows(store, count, process, timeout=120):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        assert process.poll() is None, "the campaign ended before it was stopped"
-        try:
-            if sqlite3.connect(store).execute("SELECT count(*) FROM runs").fetchone()[0] >= count:
-                return
-        except sqlite3.Error:
-            pass
-        time.sleep(0.1)
-    raise AssertionError(f"{store}: fewer than {count} runs after {timeout} s")
-
-
 @pytest.mark.slow
-def test_an_existing_cluster_flies_the_same_table_and_survives_a_killed_worker(tmp_path, build_dir, reference):
+def test_an_existing_cluster_flies_the_same_table_and_survives_a_killed_worker(
+    tmp_path, build_dir, reference, wait_for_runs
+):
     log = open(tmp_path / "dask.log", "w")
     scheduler_file = tmp_path / "scheduler.json"
     processes = [dask_process("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
@@ -315,7 +304,7 @@ def test_an_existing_cluster_flies_the_same_table_and_survives_a_killed_worker(t
              str(tmp_path / "out"), "--scheduler", address, "--build", str(build_dir)],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         )  # fmt: skip
-        wait_for_rows(tmp_path / "out" / "runs.sqlite", 1, command)
+        wait_for_runs(tmp_path / "out" / "runs.sqlite", 1, command)
         flying = psutil.Process(processes[1].pid).children()  # the nanny's worker process
         assert flying
         for worker in flying:
@@ -429,7 +418,9 @@ STOPS = {  # how the command is stopped: (signal, to its whole process group as 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("how", STOPS)
-def test_a_stopped_campaign_keeps_its_runs_and_the_same_command_completes_it(tmp_path, build_dir, reference, how):
+def test_a_stopped_campaign_keeps_its_runs_and_the_same_command_completes_it(
+    tmp_path, build_dir, reference, how, wait_for_runs
+):
     number, group, code = STOPS[how]
     spec = write_spec(tmp_path)
     argv = [sys.executable, "-m", "fwmav.tools.cli", "campaign", str(spec), "--out", str(tmp_path / "out"),
@@ -439,7 +430,7 @@ def test_a_stopped_campaign_keeps_its_runs_and_the_same_command_completes_it(tmp
     command = subprocess.Popen(
         argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, env=env
     )
-    wait_for_rows(tmp_path / "out" / "runs.sqlite", 2, command)
+    wait_for_runs(tmp_path / "out" / "runs.sqlite", 2, command)
     workers = psutil.Process(command.pid).children(recursive=True)
     assert len(workers) >= 2
     os.killpg(command.pid, number) if group else command.send_signal(number)

@@ -8,7 +8,6 @@ takes the place of a completed one; Ctrl-C stops a whole experiment; ecos leaves
 import csv
 import json
 import signal
-import sqlite3
 import time
 import zipfile
 
@@ -187,17 +186,9 @@ def test_an_interrupted_run_is_kept_beside_a_completed_one_and_never_replaces_it
 
 
 @pytest.mark.slow
-def test_ctrl_c_stops_a_whole_thrust_margin_experiment_and_keeps_its_finished_flights(fwmav, tmp_path):
+def test_ctrl_c_stops_a_whole_thrust_margin_experiment_and_keeps_its_finished_flights(fwmav, tmp_path, wait_for_runs):
     process = fwmav("thrust-margin", "--margins", "1.5", "2.0", "3.0", "--out", str(tmp_path / "tm"), cwd=tmp_path)
-    store = tmp_path / "tm" / "runs.sqlite"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and process.poll() is None:
-        try:
-            if sqlite3.connect(store).execute("SELECT count(*) FROM runs").fetchone()[0]:
-                break
-        except sqlite3.Error:
-            pass
-        time.sleep(0.1)
+    wait_for_runs(tmp_path / "tm" / "runs.sqlite", 1, process)
     process.send_signal(signal.SIGINT)
     assert process.wait(timeout=120) == 130
     rows = list(csv.DictReader(open(tmp_path / "tm" / "table.csv")))
