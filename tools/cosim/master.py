@@ -331,9 +331,9 @@ class Master:
                 fmu.reset()
         self.flights += 1
         overrides = self.overrides if overrides is None else dict(overrides)
-        self._initialize(self.fmus, self.by_name, self.logger, overrides)
+        self._initialize(overrides)
         recorder.open(self.columns)
-        return self._loop(self.fmus, self.bus_index, n_ticks, self.logger, recorder, progress, stop_request)
+        return self._loop(n_ticks, recorder, progress, stop_request)
 
     def _wire(self, by_name):
         """Check the connections and lay out the bus: every Real output of every FMU."""
@@ -367,7 +367,8 @@ class Master:
                 raise MasterError(f"stop signal {signal}: no such output")
         return ["time"] + columns, bus_index
 
-    def _initialize(self, fmus, by_name, logger, overrides):
+    def _initialize(self, overrides):
+        fmus, by_name, logger = self.fmus, self.by_name, self.logger
         for name in overrides:
             component = name.split(".", 1)[0]
             if component not in by_name or "." not in name:
@@ -389,7 +390,8 @@ class Master:
             if logger.errors(fmu.name):  # our FMUs refuse initialisation by logging an error
                 raise MasterError(logger.errors(fmu.name)[0])
 
-    def _loop(self, fmus, bus_index, n_ticks, logger, recorder, progress, stop_request):
+    def _loop(self, n_ticks, recorder, progress, stop_request):
+        fmus, bus_index, logger = self.fmus, self.bus_index, self.logger
         base = self.base_ns / NANOSECONDS
         period = math.lcm(*(f.decimation for f in fmus))
         schedule = [[f for f in fmus if phase % f.decimation == 0] for phase in range(period)]
