@@ -143,7 +143,7 @@ class Controller:
             raise ValueError(f"parameter t_off = {p['t_off']} is before the descent ends")
         self.m = p["m"]
         self.lateral = p["lateral_control"] == 1
-        axes = (0, 1, 2) if self.lateral else (2,)
+        axes = {0, 1, 2} if self.lateral else {2}
         self.Kp = tuple(p[f"Kp{i + 1}"] if i in axes else 0.0 for i in range(3))
         self.Kd = tuple(p[f"Kd{i + 1}"] if i in axes else 0.0 for i in range(3))
         self.Ki = tuple(p[f"Ki{i + 1}"] if i in axes else 0.0 for i in range(3))

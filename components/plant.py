@@ -31,6 +31,8 @@ State: r (m, inertial), v = r' (m/s, inertial), q (body to inertial), w (rad/s, 
 
 from math import ceil, exp, isfinite
 
+import cython
+
 from . import air, wings
 from . import quaternion as quat
 from .drive import DRIVE_LAYOUT, LAYOUT_BIMORPHS, LAYOUT_ROTORS, delivered_channels, map_values
@@ -238,7 +240,9 @@ class Plant:
             if self.on_table and not self._lifts_off():
                 continue
             self.on_table = False
-            self._rk4(dt, *wrenches[2 * k : 2 * k + 3])
+            self.state = rk4_step(
+                self.state, dt, *wrenches[2 * k : 2 * k + 3], self.constants, self.gusts.wind, self.ground[1]
+            )
             if not isfinite(sum(self.state)):
                 raise ValueError(
                     f"the body's state is no longer finite (r = {self.r}, w = {self.w}): the flight diverged"
@@ -291,63 +295,153 @@ class Plant:
         self.on_table = True
 
     def derivative(self, s, wrench):
-        """Time derivative of the free-flying body's state s = (r, v, q, w), 13 floats, under the
-        wings' body-frame force and torque `wrench` (6 floats)."""
-        F1, F2, F3, t1, t2, t3 = wrench
-        m, J1, J2, J3, b, px, py, pz, c_yaw, o1, o2, o3, downwash, ground = self.constants
-        _, _, r3, v1, v2, v3, q0, q1, q2, q3, w1, w2, w3 = s
-        if ground:
-            k = air.ground_effect(*self.ground, r3)
-            F1, F2, F3, t1, t2, t3 = F1 * k, F2 * k, F3 * k, t1 * k, t2 * k, t3 * k
-        W1, W2 = self.gusts.wind
-        # R(q), body to inertial
-        R11 = 1 - 2 * (q2 * q2 + q3 * q3)
-        R12 = 2 * (q1 * q2 - q0 * q3)
-        R13 = 2 * (q1 * q3 + q0 * q2)
-        R21 = 2 * (q1 * q2 + q0 * q3)
-        R22 = 1 - 2 * (q1 * q1 + q3 * q3)
-        R23 = 2 * (q2 * q3 - q0 * q1)
-        R31 = 2 * (q1 * q3 - q0 * q2)
-        R32 = 2 * (q2 * q3 + q0 * q1)
-        R33 = 1 - 2 * (q1 * q1 + q2 * q2)
-        # Stroke-averaged drag on the air's velocity at the centre of pressure p_w (body frame),
-        # p_w = (px, py, pz) from the centre of mass, and the downwash force along b1.
-        u1, u2 = v1 - W1, v2 - W2
-        Fd1 = -b * (R11 * u1 + R21 * u2 + R31 * v3 + w2 * pz - w3 * py) - downwash * F3 * R31
-        Fd2 = -b * (R12 * u1 + R22 * u2 + R32 * v3 + w3 * px - w1 * pz)
-        B1, B2 = F1 + Fd1, F2 + Fd2
-        # tau_aero = p_w x F_d - c_yaw w3 b3
-        T1 = t1 + o1 - pz * Fd2
-        T2 = t2 + o2 + pz * Fd1
-        T3 = t3 + o3 - c_yaw * w3 + px * Fd2 - py * Fd1
-        return (
-            v1,
-            v2,
-            v3,
-            (R11 * B1 + R12 * B2 + R13 * F3) / m,
-            (R21 * B1 + R22 * B2 + R23 * F3) / m,
-            (R31 * B1 + R32 * B2 + R33 * F3) / m - G,
-            0.5 * (-q1 * w1 - q2 * w2 - q3 * w3),
-            0.5 * (q0 * w1 + q2 * w3 - q3 * w2),
-            0.5 * (q0 * w2 - q1 * w3 + q3 * w1),
-            0.5 * (q0 * w3 + q1 * w2 - q2 * w1),
-            (T1 - (J3 - J2) * w2 * w3) / J1,
-            (T2 - (J1 - J3) * w3 * w1) / J2,
-            (T3 - (J2 - J1) * w1 * w2) / J3,
-        )
+        """Time derivative of the free-flying body's state s (13 floats) under the wings' body-frame
+        force and torque `wrench` (6 floats), in the air as it blows now."""
+        return body_derivative(s, wrench, self.constants, self.gusts.wind, self.ground[1])
 
-    def _rk4(self, dt, start, middle, end):
-        """One RK4 step of dt seconds; the wings' wrench at the step's start, middle and end."""
-        s = self.state
-        f = self.derivative
-        k1 = f(s, start)
-        k2 = f([x + 0.5 * dt * d for x, d in zip(s, k1)], middle)
-        k3 = f([x + 0.5 * dt * d for x, d in zip(s, k2)], middle)
-        k4 = f([x + dt * d for x, d in zip(s, k3)], end)
-        c = dt / 6.0
-        s = [x + c * (a + 2.0 * (b + e) + g) for x, a, b, e, g in zip(s, k1, k2, k3, k4)]
-        s[6:10] = quat.normalize(s[6:10])
-        self.state = s
+
+@cython.ccall  # compiled (setup.py): a C function on C doubles, callable from Python
+@cython.locals(
+    F1=cython.double,
+    F2=cython.double,
+    F3=cython.double,
+    t1=cython.double,
+    t2=cython.double,
+    t3=cython.double,
+    m=cython.double,
+    J1=cython.double,
+    J2=cython.double,
+    J3=cython.double,
+    b=cython.double,
+    px=cython.double,
+    py=cython.double,
+    pz=cython.double,
+    c_yaw=cython.double,
+    o1=cython.double,
+    o2=cython.double,
+    o3=cython.double,
+    downwash=cython.double,
+    ground=cython.double,
+    r3=cython.double,
+    v1=cython.double,
+    v2=cython.double,
+    v3=cython.double,
+    q0=cython.double,
+    q1=cython.double,
+    q2=cython.double,
+    q3=cython.double,
+    w1=cython.double,
+    w2=cython.double,
+    w3=cython.double,
+    k=cython.double,
+    W1=cython.double,
+    W2=cython.double,
+    R11=cython.double,
+    R12=cython.double,
+    R13=cython.double,
+    R21=cython.double,
+    R22=cython.double,
+    R23=cython.double,
+    R31=cython.double,
+    R32=cython.double,
+    R33=cython.double,
+    u1=cython.double,
+    u2=cython.double,
+    Fd1=cython.double,
+    Fd2=cython.double,
+    B1=cython.double,
+    B2=cython.double,
+    T1=cython.double,
+    T2=cython.double,
+    T3=cython.double,
+    ground_length=cython.double,
+)
+def body_derivative(s, wrench, constants, wind, ground_length):
+    """Time derivative of the free-flying body's state s = (r, v, q, w), 13 floats, under the wings'
+    body-frame force and torque `wrench` (6 floats): the body's `constants` (Plant.constants), the
+    wind (W1, W2) in m/s and the ground effect's decay length (m)."""
+    F1, F2, F3, t1, t2, t3 = wrench
+    m, J1, J2, J3, b, px, py, pz, c_yaw, o1, o2, o3, downwash, ground = constants
+    _, _, r3, v1, v2, v3, q0, q1, q2, q3, w1, w2, w3 = s
+    if ground:
+        k = air.ground_effect(ground, ground_length, r3)
+        F1, F2, F3, t1, t2, t3 = F1 * k, F2 * k, F3 * k, t1 * k, t2 * k, t3 * k
+    W1, W2 = wind
+    # R(q), body to inertial
+    R11 = 1 - 2 * (q2 * q2 + q3 * q3)
+    R12 = 2 * (q1 * q2 - q0 * q3)
+    R13 = 2 * (q1 * q3 + q0 * q2)
+    R21 = 2 * (q1 * q2 + q0 * q3)
+    R22 = 1 - 2 * (q1 * q1 + q3 * q3)
+    R23 = 2 * (q2 * q3 - q0 * q1)
+    R31 = 2 * (q1 * q3 - q0 * q2)
+    R32 = 2 * (q2 * q3 + q0 * q1)
+    R33 = 1 - 2 * (q1 * q1 + q2 * q2)
+    # Stroke-averaged drag on the air's velocity at the centre of pressure p_w (body frame),
+    # p_w = (px, py, pz) from the centre of mass, and the downwash force along b1.
+    u1, u2 = v1 - W1, v2 - W2
+    Fd1 = -b * (R11 * u1 + R21 * u2 + R31 * v3 + w2 * pz - w3 * py) - downwash * F3 * R31
+    Fd2 = -b * (R12 * u1 + R22 * u2 + R32 * v3 + w3 * px - w1 * pz)
+    B1, B2 = F1 + Fd1, F2 + Fd2
+    # tau_aero = p_w x F_d - c_yaw w3 b3
+    T1 = t1 + o1 - pz * Fd2
+    T2 = t2 + o2 + pz * Fd1
+    T3 = t3 + o3 - c_yaw * w3 + px * Fd2 - py * Fd1
+    return (
+        v1,
+        v2,
+        v3,
+        (R11 * B1 + R12 * B2 + R13 * F3) / m,
+        (R21 * B1 + R22 * B2 + R23 * F3) / m,
+        (R31 * B1 + R32 * B2 + R33 * F3) / m - G,
+        0.5 * (-q1 * w1 - q2 * w2 - q3 * w3),
+        0.5 * (q0 * w1 + q2 * w3 - q3 * w2),
+        0.5 * (q0 * w2 - q1 * w3 + q3 * w1),
+        0.5 * (q0 * w3 + q1 * w2 - q2 * w1),
+        (T1 - (J3 - J2) * w2 * w3) / J1,
+        (T2 - (J1 - J3) * w3 * w1) / J2,
+        (T3 - (J2 - J1) * w1 * w2) / J3,
+    )
+
+
+@cython.ccall
+@cython.locals(
+    dt=cython.double,
+    h=cython.double,
+    c=cython.double,
+    x=cython.double,
+    a=cython.double,
+    b=cython.double,
+    e=cython.double,
+    g=cython.double,
+    i=cython.Py_ssize_t,
+)
+def rk4_step(s, dt, start, middle, end, constants, wind, ground_length):
+    """The state after one RK4 step of dt seconds from s, its quaternion normalised; the wings' wrench
+    at the step's start, middle and end, the rest as body_derivative takes it."""
+    h = 0.5 * dt
+    k1 = body_derivative(s, start, constants, wind, ground_length)
+    k2 = body_derivative(_plus(s, h, k1), middle, constants, wind, ground_length)
+    k3 = body_derivative(_plus(s, h, k2), middle, constants, wind, ground_length)
+    k4 = body_derivative(_plus(s, dt, k3), end, constants, wind, ground_length)
+    c = dt / 6.0
+    after = []
+    for i in range(13):  # an indexed loop: compiled, it runs on the C doubles declared above
+        x, a, b, e, g = s[i], k1[i], k2[i], k3[i], k4[i]
+        after.append(x + c * (a + 2.0 * (b + e) + g))
+    after[6:10] = quat.normalize(after[6:10])
+    return after
+
+
+@cython.ccall
+@cython.locals(c=cython.double, x=cython.double, d=cython.double, i=cython.Py_ssize_t)
+def _plus(s, c, k):
+    """s + c k, element by element (13 floats)."""
+    out = []
+    for i in range(13):
+        x, d = s[i], k[i]
+        out.append(x + c * d)
+    return out
 
 
 AXES = (1, 2, 3)

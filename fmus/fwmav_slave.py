@@ -7,7 +7,7 @@ same name. It adds what pythonfmu 0.7.0 leaves out (see docs/fmi.md):
 
 - every variable's value lives in `self.values`, indexed by value reference, and
   `get_real`/`set_real` answer from it with one list operation instead of a getter call per
-  value reference;
+  value reference (one slice for a host's usual call: all the inputs, or all the outputs);
 - Real variables carry a unit, declared in `UnitDefinitions`;
 - `ModelStructure` lists the outputs with `dependencies=""` (an output changes only in
   doStep, so there is no direct feedthrough and no algebraic loop) and the initial unknowns
@@ -117,6 +117,8 @@ class Fmi2Slave(PythonFmuSlave):
         self.declare_parameters(self.spec.parameters, _defaults(self.resources, self.component))
         self.inputs = self.declare_ports(self.spec.inputs, Fmi2Causality.input)
         self.outputs = self.declare_ports(self.spec.outputs, Fmi2Causality.output)
+        self.input_vrs = list(range(self.inputs.start, self.inputs.stop))
+        self.output_vrs = list(range(self.outputs.start, self.outputs.stop))
 
     # -- declaring variables -------------------------------------------------------------
     def _add(self, variable, value):
@@ -176,10 +178,15 @@ class Fmi2Slave(PythonFmuSlave):
 
     # -- FMI ------------------------------------------------------------------------------
     def get_real(self, vrs):
+        if vrs == self.output_vrs:  # a host's call after each step: one slice
+            return self.values[self.outputs]
         values = self.values
         return [values[vr] for vr in vrs]
 
     def set_real(self, vrs, values):
+        if vrs == self.input_vrs:  # a host's call before each step: one slice
+            self.values[self.inputs] = values
+            return
         if not self.real_vrs.issuperset(vrs):
             return self.refuse_type(vrs, "fmi2SetReal", self.real_vrs)
         own = self.values

@@ -195,6 +195,23 @@ REFUSALS = {
 }
 
 
+def test_a_worker_whose_first_import_of_fwmav_tools_is_in_a_thread_starts():
+    """Dask unpickles a task of over 10 MiB (a large archive) in a thread: the worker's first import of
+    fwmav.tools happens there, where it cannot set SIGINT's handler, and must not fail."""
+    script = "import threading; t = threading.Thread(target=__import__, args=('fwmav.tools',)); t.start(); t.join()"
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            script + "; import sys; sys.exit('fwmav.tools' not in sys.modules)",
+            "--multiprocessing-fork",
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0 and "Error" not in done.stderr, done.stderr
+
+
 @pytest.mark.parametrize("case", REFUSALS, ids=list(REFUSALS))
 def test_a_bad_spec_is_refused_by_name_before_any_worker_starts(tmp_path, build_dir, capsys, case):
     text, message = REFUSALS[case]

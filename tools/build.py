@@ -1,6 +1,9 @@
 """`fwmav build`: one FMU per registered component, from its wrapper `fmus/<fmu>.py`, each bundling
 `components/` in its resources as the package `fwmav.components` (the name it has when fwmav is
-installed), the wrappers' base, and the component's own extra sources."""
+installed), the wrappers' base, and the component's own extra sources. The FMUs carry the models'
+Python sources, not the modules setup.py compiles from them: a host in a process that has imported
+fwmav (our master; ecos and libcosim through their Python packages) runs the compiled ones, any other
+the sources, and the two fly alike to the bit (tests/test_compiled.py)."""
 
 import json
 import shutil
@@ -31,7 +34,7 @@ def build_fmus(out, components=None) -> dict[str, Path]:
     built = {}
     with tempfile.TemporaryDirectory(prefix=".building-", dir=target) as staging:  # beside: a rename
         package = Path(staging) / "fwmav"
-        shutil.copytree(COMPONENTS, package / "components", ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copytree(COMPONENTS, package / "components", ignore=shutil.ignore_patterns("__pycache__", "*.so"))
         values = Path(staging) / DEFAULTS_FILE  # each FMU's defaults, computed once (fmus/fwmav_slave.py)
         values.write_text(json.dumps({name: defaults(name) for name in REGISTRY}))
         for component in components or REGISTRY.values():  # built aside, then renamed when whole

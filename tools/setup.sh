@@ -16,6 +16,16 @@ if ! "$PYTHON" -m venv --help >/dev/null 2>&1 || ! "$PYTHON" -c 'import ensurepi
         exit 1
     fi
 fi
+# The models' modules compile with Cython at install (setup.py): a C compiler and Python's headers.
+include=$("$PYTHON" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')
+if ! command -v cc >/dev/null || [ ! -f "$include/Python.h" ]; then
+    if command -v apt-get >/dev/null; then
+        apt-get update -q && apt-get install -y -q gcc python3-dev
+    else
+        echo "setup: a C compiler and Python's headers ($include/Python.h) are needed (Debian: gcc python3-dev)" >&2
+        exit 1
+    fi
+fi
 [ -x .venv/bin/python ] || "$PYTHON" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
 if [ "${1:-}" = "test" ]; then

@@ -21,7 +21,7 @@ import operator
 import re
 import time
 from contextlib import nullcontext
-from ctypes import byref, c_double, c_uint
+from ctypes import byref, c_double, c_size_t, c_uint, c_void_p
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -232,8 +232,6 @@ class _Fmu:
         """sources: bus index of each input, in input order; outputs go to a contiguous bus slice."""
         self.inputs = list(sources)
         n_in, n_out = len(self.inputs), len(self.outputs)
-        self.n_in = n_in
-        self.step_size = self.decimation * base
         # gather(bus) -> the input values as a tuple, in C
         self.gather = (
             operator.itemgetter(*self.inputs)
@@ -247,11 +245,13 @@ class _Fmu:
         self.out_vr = (c_uint * n_out)(*[v.valueReference for v in self.outputs])
         self.out_values = (c_double * n_out)()
         self.last_inputs = None
-        dll, component = self.slave.dll, self.slave.component
-        self.do_step = dll.fmi2DoStep
-        self.set_real = dll.fmi2SetReal
-        self.get_real = dll.fmi2GetReal
-        self.component = component
+        # The three per-step calls, as fresh function pointers without argtypes, given ctypes values of
+        # the C types built once: fmpy's argtypes check costs 0.7 us a call (docs/speed.md).
+        dll = self.slave.dll
+        self.do_step, self.set_real, self.get_real = (dll[f"fmi2{call}"] for call in ("DoStep", "SetReal", "GetReal"))
+        self.component = c_void_p(self.slave.component)
+        self.n_in, self.n_out = c_size_t(n_in), c_size_t(n_out)
+        self.step_size = c_double(self.decimation * base)
 
     def reset(self):
         """Back to the state after instantiation (fmi2Terminate, then fmi2Reset), for the next flight."""
@@ -456,7 +456,7 @@ class Master:
                             failed = "fmi2SetReal"
                             break
                         fmu.last_inputs = new
-                    if fmu.do_step(fmu.component, t, fmu.step_size, 1) > 1:
+                    if fmu.do_step(fmu.component, c_double(t), fmu.step_size, 1) > 1:
                         failed = "fmi2DoStep"
                         break
                 if failed:
@@ -503,7 +503,7 @@ addLoggerProxy(byref(_CALLBACKS))
 
 
 def _read_outputs(fmu, bus):
-    fmu.get_real(fmu.component, fmu.out_vr, len(fmu.out_vr), fmu.out_values)
+    fmu.get_real(fmu.component, fmu.out_vr, fmu.n_out, fmu.out_values)
     bus[fmu.out_start : fmu.out_stop] = fmu.out_values[:]  # [:] converts in C, 5x faster
 
 

@@ -1,0 +1,18 @@
+"""Compiles the models' hot modules with Cython. Each stays a plain .py file, the one source: where it
+cannot be compiled it runs interpreted, and either way gives the same flight to the bit
+(tests/test_compiled.py). The project's metadata is in pyproject.toml."""
+
+from Cython.Build import cythonize
+from setuptools import Extension, setup
+
+COMPILED = ("air", "quaternion", "drive", "wings", "plant", "actuation", "mocap", "controller")
+
+setup(
+    ext_modules=cythonize(
+        [Extension(f"fwmav.components.{name}", [f"components/{name}.py"], optional=True) for name in COMPILED],
+        compiler_directives={"language_level": 3, "annotation_typing": False},  # Python semantics
+        build_dir="build/cython",
+        nthreads=2,
+        quiet=True,
+    )
+)

@@ -1,0 +1,80 @@
+"""The models' compiled modules (setup.py builds them with Cython from the same .py files) fly as
+their Python source does, to the bit; and every module the models' steps run is compiled."""
+
+import ast
+import hashlib
+import importlib
+import importlib.machinery
+import subprocess
+import sys
+
+import pytest
+
+from fwmav.components.registry import REGISTRY
+from fwmav.tools.build import ROOT
+from fwmav.tools.cosim.inprocess import fly_in_process
+from fwmav.tools.experiments.scenarios import SCENARIOS
+
+COMPILED = next(
+    ast.literal_eval(node.value)
+    for node in ast.parse((ROOT / "setup.py").read_text()).body
+    if isinstance(node, ast.Assign) and node.targets[0].id == "COMPILED"
+)
+AS_BUILT = {
+    "plant.ground_effect": 0.2,
+    "plant.gust_sigma": 0.3,
+    "plant.com_offset1": 2e-4,
+    "mocap.dropout_probability": 0.1,
+}
+FLIGHT = """
+import hashlib, importlib.machinery, sys
+
+class Sources:
+    "fwmav.components' modules from their .py files, never the compiled extensions beside them"
+
+    @staticmethod
+    def find_spec(name, path=None, target=None):
+        if name.startswith("fwmav.components.") and path:
+            loader = (importlib.machinery.SourceFileLoader, [".py"])
+            return importlib.machinery.FileFinder(path[0], loader).find_spec(name)
+
+if sys.argv[1] == "source":
+    sys.meta_path.insert(0, Sources)
+from fwmav.tools.cosim.inprocess import fly_in_process
+from fwmav.tools.experiments.scenarios import SCENARIOS
+import fwmav.components.plant
+assert fwmav.components.plant.__file__.endswith(".py") == (sys.argv[1] == "source"), fwmav.components.plant.__file__
+parameters = SCENARIOS[sys.argv[2]].parameters()
+for key, value in eval(sys.argv[3]).items():
+    component, name = key.split(".")
+    parameters[component][name] = value
+print(hashlib.sha256(fly_in_process(parameters, 2.5).tobytes()).hexdigest())
+"""
+
+
+def test_every_module_the_models_run_is_compiled():
+    suffix = tuple(importlib.machinery.EXTENSION_SUFFIXES)
+    for name in COMPILED:
+        module = importlib.import_module(f"fwmav.components.{name}")
+        assert module.__file__.endswith(suffix), f"{module.__name__} runs from {module.__file__}: run tools/setup.sh"
+    for component in REGISTRY.values():
+        assert component.model.__module__.rsplit(".", 1)[-1] in COMPILED, f"{component.name}'s model is not compiled"
+
+
+def flight(kind, scenario, overrides):
+    done = subprocess.run(
+        [sys.executable, "-c", FLIGHT, kind, scenario, repr(overrides)], capture_output=True, text=True, check=False
+    )
+    assert done.returncode == 0, done.stderr
+    return done.stdout.strip()
+
+
+@pytest.mark.parametrize(
+    "scenario, overrides",
+    [("robobee-hover", {}), ("robobee-hover", AS_BUILT), ("beeplus-hover-flapping", AS_BUILT), ("quadrotor-hover", {})],
+)
+def test_the_compiled_models_fly_as_their_source_to_the_bit(scenario, overrides):
+    compiled = flight("compiled", scenario, overrides)
+    assert compiled == flight("source", scenario, overrides)
+    parameters = SCENARIOS[scenario].parameters()
+    assert compiled != hashlib.sha256(fly_in_process(parameters, 2.4).tobytes()).hexdigest()  # the hash sees a change
