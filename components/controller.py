@@ -17,6 +17,8 @@ around the hover point or tilts past the limit.
 
 from math import cos, isfinite, sin, sqrt
 
+import cython
+
 from . import quaternion as quat
 from .parameters import Parameter, check
 from .plant import G
@@ -163,6 +165,27 @@ class Controller:
         self.rd = self.reference.start
         self.wrench = (0.0, 0.0, 0.0, 0.0)
 
+    @cython.locals(
+        q0=cython.double,
+        q1=cython.double,
+        q2=cython.double,
+        q3=cython.double,
+        f=cython.double,
+        qe0=cython.double,
+        qe1=cython.double,
+        qe2=cython.double,
+        qe3=cython.double,
+        sign=cython.double,
+        K11=cython.double,
+        K12=cython.double,
+        K13=cython.double,
+        K21=cython.double,
+        K22=cython.double,
+        K23=cython.double,
+        w1=cython.double,
+        w2=cython.double,
+        w3=cython.double,
+    )
     def update(self, t, r, v, q, w):
         if not isfinite(sum(r) + sum(v) + sum(q) + sum(w)):
             raise ValueError(f"non-finite measurement r={tuple(r)} v={tuple(v)} q={tuple(q)} w={tuple(w)}")
@@ -187,18 +210,16 @@ class Controller:
         if not self.lateral:
             fa[0] = fa[1] = 0.0
         q0, q1, q2, q3 = q
-        b3 = (2 * (q1 * q3 + q0 * q2), 2 * (q2 * q3 - q0 * q1), 1 - 2 * (q1 * q1 + q2 * q2))
-        f = fa[0] * b3[0] + fa[1] * b3[1] + fa[2] * b3[2]
-        psi = self.psi_ref if self.hold_yaw else quat.yaw_of(q)
-        qe = quat.multiply(quat.conjugate(desired_attitude(fa, psi)), q)
-        sign = 1.0 if qe[0] >= 0.0 else -1.0
-        K1, K2 = self.K1, self.K2
-        self.wrench = (
-            f,
-            -K1[0] * sign * qe[1] - K2[0] * w[0],
-            -K1[1] * sign * qe[2] - K2[1] * w[1],
-            -K1[2] * sign * qe[3] - K2[2] * w[2],
+        f = (
+            fa[0] * (2 * (q1 * q3 + q0 * q2))
+            + fa[1] * (2 * (q2 * q3 - q0 * q1))
+            + fa[2] * (1 - 2 * (q1 * q1 + q2 * q2))
         )
+        psi = self.psi_ref if self.hold_yaw else quat.yaw_of(q)
+        qe0, qe1, qe2, qe3 = quat.multiply(quat.conjugate(desired_attitude(fa, psi)), q)
+        sign = 1.0 if qe0 >= 0.0 else -1.0
+        (K11, K12, K13), (K21, K22, K23), (w1, w2, w3) = self.K1, self.K2, w
+        self.wrench = (f, -K11 * sign * qe1 - K21 * w1, -K12 * sign * qe2 - K22 * w2, -K13 * sign * qe3 - K23 * w3)
         return self.wrench
 
     def sample(self, t, measured):
@@ -219,19 +240,40 @@ class Controller:
         return CUTOFF_NONE
 
 
+@cython.locals(
+    fa1=cython.double,
+    fa2=cython.double,
+    fa3=cython.double,
+    psi=cython.double,
+    n=cython.double,
+    n1=cython.double,
+    b31=cython.double,
+    b32=cython.double,
+    b33=cython.double,
+    c1=cython.double,
+    c2=cython.double,
+    c3=cython.double,
+    b11=cython.double,
+    b12=cython.double,
+    b13=cython.double,
+    b21=cython.double,
+    b22=cython.double,
+    b23=cython.double,
+)
 def desired_attitude(fa, psi):
     """q_d from the desired force f_a and yaw psi (EQ12-EQ14); b3_d = n3 when f_a vanishes."""
-    n = sqrt(fa[0] * fa[0] + fa[1] * fa[1] + fa[2] * fa[2])
-    b3 = (fa[0] / n, fa[1] / n, fa[2] / n) if n > 1e-12 else (0.0, 0.0, 1.0)
-    c = (-sin(psi), cos(psi), 0.0)
-    b1 = (c[1] * b3[2] - c[2] * b3[1], c[2] * b3[0] - c[0] * b3[2], c[0] * b3[1] - c[1] * b3[0])
-    n1 = sqrt(b1[0] * b1[0] + b1[1] * b1[1] + b1[2] * b1[2])
+    fa1, fa2, fa3 = fa
+    n = sqrt(fa1 * fa1 + fa2 * fa2 + fa3 * fa3)
+    b31, b32, b33 = (fa1 / n, fa2 / n, fa3 / n) if n > 1e-12 else (0.0, 0.0, 1.0)
+    c1, c2, c3 = -sin(psi), cos(psi), 0.0
+    b11, b12, b13 = c2 * b33 - c3 * b32, c3 * b31 - c1 * b33, c1 * b32 - c2 * b31  # b1 = c x b3
+    n1 = sqrt(b11 * b11 + b12 * b12 + b13 * b13)
     if n1 < 1e-9:  # thrust axis horizontal along c: any b1 normal to b3 will do
-        b1 = (cos(psi), sin(psi), 0.0)
+        b11, b12, b13 = cos(psi), sin(psi), 0.0
         n1 = 1.0
-    b1 = (b1[0] / n1, b1[1] / n1, b1[2] / n1)
-    b2 = (b3[1] * b1[2] - b3[2] * b1[1], b3[2] * b1[0] - b3[0] * b1[2], b3[0] * b1[1] - b3[1] * b1[0])
-    return quat.from_matrix(((b1[0], b2[0], b3[0]), (b1[1], b2[1], b3[1]), (b1[2], b2[2], b3[2])))
+    b11, b12, b13 = b11 / n1, b12 / n1, b13 / n1
+    b21, b22, b23 = b32 * b13 - b33 * b12, b33 * b11 - b31 * b13, b31 * b12 - b32 * b11  # b2 = b3 x b1
+    return quat.from_matrix(((b11, b21, b31), (b12, b22, b32), (b13, b23, b33)))
 
 
 AXES = (1, 2, 3)

@@ -2,14 +2,27 @@
 
 A quaternion q = (q0, q1, q2, q3) maps body vectors to inertial ones: x_N = R(q) x_B.
 Everything works on plain tuples of floats: the rig calls these 2000 times a second and
-numpy's per-call overhead on 3-vectors is larger than the arithmetic.
+numpy's per-call overhead on 3-vectors is larger than the arithmetic. The ones the models call at
+every step declare C doubles for Cython (setup.py compiles this module; it stays plain Python).
 """
 
 from math import asin, atan2, cos, sin, sqrt
 
+import cython
+
 IDENTITY = (1.0, 0.0, 0.0, 0.0)
 
 
+@cython.locals(
+    a0=cython.double,
+    a1=cython.double,
+    a2=cython.double,
+    a3=cython.double,
+    b0=cython.double,
+    b1=cython.double,
+    b2=cython.double,
+    b3=cython.double,
+)
 def multiply(a, b):
     """Hamilton product a * b."""
     a0, a1, a2, a3 = a
@@ -27,9 +40,11 @@ def conjugate(q):
     return (q[0], -q[1], -q[2], -q[3])
 
 
+@cython.locals(q0=cython.double, q1=cython.double, q2=cython.double, q3=cython.double, n=cython.double)
 def normalize(q):
-    n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+    q0, q1, q2, q3 = q
+    n = sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    return (q0 / n, q1 / n, q2 / n, q3 / n)
 
 
 def from_axis_angle(axis, angle):
@@ -56,6 +71,19 @@ def to_matrix(q):
     )
 
 
+@cython.locals(
+    r11=cython.double,
+    r12=cython.double,
+    r13=cython.double,
+    r21=cython.double,
+    r22=cython.double,
+    r23=cython.double,
+    r31=cython.double,
+    r32=cython.double,
+    r33=cython.double,
+    trace=cython.double,
+    s=cython.double,
+)
 def from_matrix(R):
     """Unit quaternion (q0 >= 0) of a rotation matrix, robust for every attitude.
 
@@ -97,6 +125,7 @@ def to_euler_zyx(q):
     return yaw, pitch, roll
 
 
+@cython.locals(q0=cython.double, q1=cython.double, q2=cython.double, q3=cython.double)
 def yaw_of(q):
     """ZYX yaw (rad) of q."""
     q0, q1, q2, q3 = q
