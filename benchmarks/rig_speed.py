@@ -7,6 +7,9 @@ Prints, best of N runs each (this machine's timings vary by tens of percent run 
 - the same flight with the same components called in-process, no FMI, same coupling
   scheme, and the largest difference between the two flights (0 means the FMI boundary
   changes nothing but the speed);
+- the same in-process flight with the models run from their Python sources, not the modules
+  setup.py compiles from them (in another process, interleaved with the others): the gain of
+  compiling;
 - the ratio of the two wall times: the cost of the FMI boundary, and that cost per tick;
 - the in-process time of each component's model per call, and its share of a tick (each model
   timed around its own sample or advance, in the same in-process flight);
@@ -16,17 +19,42 @@ Prints, best of N runs each (this machine's timings vary by tens of percent run 
 """
 
 import argparse
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
+import fwmav.components.plant
 from fwmav.tools.cosim.inprocess import InProcessRig, fly_in_process
 from fwmav.tools.cosim.master import Master
 from fwmav.tools.experiments.run import build_all, run
 from fwmav.tools.experiments.scenarios import SCENARIOS
 from fwmav.tools.ssp.structure import open_system
+
+SOURCE_FLIGHT = """
+import sys, time
+from fwmav.tools.cosim.sources import use_sources
+
+use_sources()
+from fwmav.tools.cosim.inprocess import fly_in_process
+from fwmav.tools.experiments.scenarios import SCENARIOS
+
+parameters = SCENARIOS[sys.argv[1]].parameters()
+started = time.perf_counter()
+fly_in_process(parameters, float(sys.argv[2]))
+print(time.perf_counter() - started)
+"""
+
+
+def fly_from_sources(scenario, stop_time):
+    """Wall time (s) of the in-process flight with the models from their .py sources, in another process."""
+    done = subprocess.run(
+        [sys.executable, "-c", SOURCE_FLIGHT, scenario, repr(stop_time)], capture_output=True, text=True, check=True
+    )
+    return float(done.stdout)
 
 
 def fly_through_fmus(archive, stop_time):
@@ -72,21 +100,24 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         build_all(tmp)
         archive = Path(tmp) / "ssp" / f"{SCENARIO}.ssp"
-        fmi_times, direct_times = [], []
+        fmi_times, direct_times, source_times = [], [], []
         for _ in range(args.repeat):
             fmi_states, wall = fly_through_fmus(archive, stop)
             fmi_times.append(wall)
             started = time.perf_counter()
             direct_states = fly_in_process(scenario.parameters(), stop)
             direct_times.append(time.perf_counter() - started)
+            source_times.append(fly_from_sources(SCENARIO, stop))
         spent = component_times(scenario.parameters(), stop)
         host_walls = {}
         for host in ["fmpy", *args.hosts]:
             summary, _ = run(SCENARIO, out=Path(tmp) / host, build_dir=tmp, host=host)
             host_walls[host] = (summary["wall_time_s"], summary["status"])
-    fmi, direct = min(fmi_times), min(direct_times)
+    fmi, direct, source = min(fmi_times), min(direct_times), min(source_times)
     ticks = round(stop / 0.0005)  # base ticks of 0.5 ms
+    compiled = not fwmav.components.plant.__file__.endswith(".py")
     print(f"{SCENARIO}, {stop:g} s of flight, {ticks} base ticks, best of {args.repeat}:")
+    print(f"  the models: {'compiled (setup.py)' if compiled else 'NOT COMPILED: from their .py sources'}")
     print(
         f"  four-FMU rig (fmpy master):   wall {fmi:6.2f} s   real-time factor {stop / fmi:5.1f}"
         f"   {1e6 * fmi / ticks:5.1f} us/tick"
@@ -94,6 +125,10 @@ def main():
     print(
         f"  components in-process, no FMI: wall {direct:6.2f} s   real-time factor {stop / direct:5.1f}"
         f"   {1e6 * direct / ticks:5.1f} us/tick"
+    )
+    print(
+        f"  in-process, models from their .py sources: wall {source:6.2f} s   real-time factor {stop / source:5.1f}"
+        f"   {1e6 * source / ticks:5.1f} us/tick   (compiled: {source / direct:.2f} x faster)"
     )
     print(
         f"  FMI boundary cost: {fmi / direct:.2f} x the in-process time, {1e6 * (fmi - direct) / ticks:.1f} us per tick"

@@ -27,19 +27,11 @@ AS_BUILT = {
     "mocap.dropout_probability": 0.1,
 }
 FLIGHT = """
-import hashlib, importlib.machinery, sys
-
-class Sources:
-    "fwmav.components' modules from their .py files, never the compiled extensions beside them"
-
-    @staticmethod
-    def find_spec(name, path=None, target=None):
-        if name.startswith("fwmav.components.") and path:
-            loader = (importlib.machinery.SourceFileLoader, [".py"])
-            return importlib.machinery.FileFinder(path[0], loader).find_spec(name)
+import hashlib, sys
+from fwmav.tools.cosim.sources import use_sources
 
 if sys.argv[1] == "source":
-    sys.meta_path.insert(0, Sources)
+    use_sources()
 from fwmav.tools.cosim.inprocess import fly_in_process
 from fwmav.tools.experiments.scenarios import SCENARIOS
 import fwmav.components.plant
