@@ -1,18 +1,16 @@
 """figure.png of a run, in the paper's style: reference dashed, measured solid, per axis."""
 
-import matplotlib
+from matplotlib.figure import Figure  # not pyplot: 0.2 s less to import, and no global state
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from fwmav.tools.analysis.wingbeat import attitude_deg  # noqa: E402
+from fwmav.tools.analysis.wingbeat import attitude_deg
 
 
 def plot(result, summary, path):
     col = {name: i for i, name in enumerate(result.columns)}
     d = result.data
     t = d[:, 0]
-    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    fig = Figure(figsize=(8, 9))
+    axes = fig.subplots(4, 1, sharex=True)
     fig.subplots_adjust(left=0.1, right=0.97, bottom=0.06, top=0.95, hspace=0.12)  # fixed: tight_layout takes 0.2 s
     for ax, i in zip(axes[:3], (1, 2, 3)):
         ax.plot(t, 100 * d[:, col[f"controller.rd{i}"]], "k--", lw=1, label="reference")
@@ -45,4 +43,3 @@ def plot(result, summary, path):
     )
     fig.suptitle(f"{summary['scenario']} ({summary['robot']}): {ended}")
     fig.savefig(path, dpi=100)
-    plt.close(fig)

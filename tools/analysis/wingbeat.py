@@ -78,12 +78,11 @@ def oscillation(rows, columns, wingbeat_hz):
 def plot_wingbeats(rows, columns, summary, wingbeat_hz, path, beats=5):
     """wingbeats.png: roll and pitch over a few wingbeats mid-flight, and the spectrum of pitch,
     from the analysed window's rows."""
-    import matplotlib
+    from matplotlib.figure import Figure  # not pyplot: 0.2 s less to import, and no global state
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    fig = Figure(figsize=(8, 7))
 
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 7))
+    (top, bottom) = fig.subplots(2, 1)
     fig.subplots_adjust(left=0.1, right=0.97, bottom=0.08, top=0.93, hspace=0.3)  # fixed: tight_layout is slow
     if len(rows):
         t = rows[:, 0]
@@ -122,4 +121,3 @@ def plot_wingbeats(rows, columns, summary, wingbeat_hz, path, beats=5):
         top.text(0.5, 0.5, why, ha="center", transform=top.transAxes)
     fig.suptitle(f"{summary['scenario']} ({summary['robot']}): the body over a few wingbeats")
     fig.savefig(path, dpi=100)
-    plt.close(fig)

@@ -567,15 +567,13 @@ PANELS = (
 
 def plot_validation(runs: dict, path: Path):
     """validation.png: each population's figure against the paper's (a line), for those flown."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # not pyplot: 0.2 s less to import, and no global state
 
     panels = [p for p in PANELS if p[0] in runs]
     if not panels:
         return
-    fig, axes = plt.subplots(1, len(panels), figsize=(4 * len(panels), 3.4), squeeze=False)
+    fig = Figure(figsize=(4 * len(panels), 3.4))
+    axes = fig.subplots(1, len(panels), squeeze=False)
     for ax, (name, what, figure, scale, paper) in zip(axes[0], panels):
         pick = figure if callable(figure) else (lambda r, key=figure: r[key] if r["status"] == "completed" else None)
         values = [scale * v for r in flights(runs[name]) if (v := pick(r)) is not None and math.isfinite(v)]
@@ -586,7 +584,6 @@ def plot_validation(runs: dict, path: Path):
         ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)
 
 
 def _figure(x, unit):

@@ -164,12 +164,10 @@ def report(rows: list[dict], runs: int = RUNS) -> str:
 
 
 def _plot(rows, runs, path):
-    import matplotlib
+    from matplotlib.figure import Figure  # not pyplot: 0.2 s less to import, and no global state
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplot_mosaic("ABCD;EFG.;HHHH", figsize=(13, 9), height_ratios=(1, 1, 0.8))
+    fig = Figure(figsize=(13, 9))
+    axes = fig.subplot_mosaic("ABCD;EFG.;HHHH", height_ratios=(1, 1, 0.8))
     for ax, (knob, (what, unit, _, _)) in zip((axes[k] for k in "ABCDEFG"), KNOBS.items()):
         series = [r for r in rows if r["hypothesis"] == knob and r["runs"]]
         scale, unit = (1e6, "uN m") if unit == "N m" else (1.0, unit)
@@ -198,4 +196,3 @@ def _plot(rows, runs, path):
     fig.suptitle(f"{SCENARIO}: the failure signature per hypothesis ({runs} runs per point, 95 % intervals)")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)

@@ -70,14 +70,12 @@ def summarize_campaign(rows: list[dict], varied: list[str], head: dict) -> dict:
 def plot_campaign(rows: list[dict], axes, title: str, path: Path):
     """campaign.png: the distribution of each of the paper's metrics over the runs, the fraction of
     runs per status, and for a grid each metric against each axis (median, 5-95 % spread)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # not pyplot: 0.2 s less to import, and no global state
 
     axes = [axis for axis in axes if len(axis) > 1]
     n = 1 + len(axes)
-    fig, panels = plt.subplots(n, len(PAPER_METRICS) + 1, figsize=(15, 3.2 * n), squeeze=False)
+    fig = Figure(figsize=(15, 3.2 * n))
+    panels = fig.subplots(n, len(PAPER_METRICS) + 1, squeeze=False)
     statuses = sorted({row["status"] for row in rows})
     fractions = [sum(row["status"] == s for row in rows) / max(len(rows), 1) for s in statuses]
     bar = panels[0][0]
@@ -117,7 +115,6 @@ def plot_campaign(rows: list[dict], axes, title: str, path: Path):
     fig.tight_layout()
     partial = Path(path).with_name(Path(path).name + ".partial.png")
     fig.savefig(partial, dpi=80)
-    plt.close(fig)
     os.replace(partial, path)
 
 

@@ -119,12 +119,11 @@ def _mm(x):
 
 
 def _plot(rows, scenario, path):
-    import matplotlib
+    from matplotlib.figure import Figure  # not pyplot: 0.2 s less to import, and no global state
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    fig = Figure(figsize=(7, 8))
 
-    fig, (top, middle, bottom) = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+    (top, middle, bottom) = fig.subplots(3, 1, sharex=True)
     for colour, mode in zip(("C0", "C1"), MODES.values()):
         series = [r for r in rows if r["saturation"] == mode]
         if not series:  # an experiment stopped before this mode
@@ -147,4 +146,3 @@ def _plot(rows, scenario, path):
     fig.suptitle(f"{scenario}: thrust margin against flight time and saturation")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)

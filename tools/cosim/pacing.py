@@ -151,12 +151,10 @@ class Pacer:
 
 def plot_timing(pacer: Pacer, title: str, path) -> None:
     """timing.png: the largest execution time and lateness per window of schedule, against the period."""
-    import matplotlib
+    from matplotlib.figure import Figure  # not pyplot: 0.2 s less to import, and no global state
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig = Figure(figsize=(8, 4))
+    ax = fig.subplots()
     fig.subplots_adjust(left=0.1, right=0.97, bottom=0.13, top=0.9)  # fixed: tight_layout is slow
     windows = pacer.drawn()
     if windows:
@@ -174,4 +172,3 @@ def plot_timing(pacer: Pacer, title: str, path) -> None:
     ax.set_ylabel("us")
     ax.legend(loc="upper right", fontsize=8)
     fig.savefig(path, dpi=100)
-    plt.close(fig)

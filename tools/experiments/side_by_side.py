@@ -26,12 +26,10 @@ def channel_limits(scenario: str) -> np.ndarray:
 
 def plot_side_by_side(flights: dict[str, Path], path: Path) -> None:
     """Draw the flights {scenario: result folder} side by side into `path` (a .png)."""
-    import matplotlib
+    from matplotlib.figure import Figure  # not pyplot: 0.2 s less to import, and no global state
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(3, len(flights), figsize=(4.2 * len(flights), 8), sharex="col", squeeze=False)
+    fig = Figure(figsize=(4.2 * len(flights), 8))
+    axes = fig.subplots(3, len(flights), sharex="col", squeeze=False)
     for column, (scenario, folder) in enumerate(flights.items()):
         names, data = load_result(folder)
         col = {name: i for i, name in enumerate(names)}
@@ -61,4 +59,3 @@ def plot_side_by_side(flights: dict[str, Path], path: Path) -> None:
     fig.suptitle("One controller, one method: the robots' flights side by side")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)
