@@ -19,6 +19,7 @@ Prints, best of N runs each (this machine's timings vary by tens of percent run 
 """
 
 import argparse
+import os
 import subprocess
 import sys
 import tempfile
@@ -36,9 +37,6 @@ from fwmav.tools.ssp.structure import open_system
 
 SOURCE_FLIGHT = """
 import sys, time
-from fwmav.tools.cosim.sources import use_sources
-
-use_sources()
 from fwmav.tools.cosim.inprocess import fly_in_process
 from fwmav.tools.experiments.scenarios import SCENARIOS
 
@@ -52,7 +50,11 @@ print(time.perf_counter() - started)
 def fly_from_sources(scenario, stop_time):
     """Wall time (s) of the in-process flight with the models from their .py sources, in another process."""
     done = subprocess.run(
-        [sys.executable, "-c", SOURCE_FLIGHT, scenario, repr(stop_time)], capture_output=True, text=True, check=True
+        [sys.executable, "-c", SOURCE_FLIGHT, scenario, repr(stop_time)],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={**os.environ, "FWMAV_SOURCES": "1"},  # components/__init__.py
     )
     return float(done.stdout)
 

@@ -1,4 +1,49 @@
 """The rig's math, no FMI in it: one module per component, each registered with its interface
-(registry.py); rig.py wires them. Importing the package registers the rig."""
+(registry.py); rig.py wires them. Importing the package registers the rig.
 
-from . import rig  # noqa: F401
+setup.py compiles the modules the models' steps run (docs/speed.md). A compiled module older than its
+.py file (edited, or pulled, since the last `bash tools/setup.sh`) is not run: the .py is, with a
+warning. With FWMAV_SOURCES=1 in the environment every module runs from its .py, to compare the two.
+"""
+
+import importlib.machinery
+import os
+import sys
+import warnings
+from pathlib import Path
+
+
+class _Sources:
+    """Finds the modules named in `names` in their .py files, not the compiled ones beside them."""
+
+    names = set()
+
+    @classmethod
+    def find_spec(cls, name, path=None, target=None):
+        if name not in cls.names:
+            return None
+        sources = importlib.machinery.FileFinder(__path__[0], (importlib.machinery.SourceFileLoader, [".py"]))
+        return sources.find_spec(name)
+
+
+def _run_from_sources():
+    every = os.environ.get("FWMAV_SOURCES") == "1"
+    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+        for compiled in Path(__path__[0]).glob(f"*{suffix}"):
+            source = compiled.with_name(compiled.name[: -len(suffix)] + ".py")
+            stale = source.is_file() and source.stat().st_mtime > compiled.stat().st_mtime
+            if stale and not every:
+                warnings.warn(
+                    f"{source} changed after it was compiled: it runs from the .py file, slower, until "
+                    f"`bash tools/setup.sh` compiles it again",
+                    stacklevel=3,
+                )
+            if stale or every:
+                _Sources.names.add(f"{__name__}.{source.stem}")
+    if _Sources.names and _Sources not in sys.meta_path:
+        sys.meta_path.insert(0, _Sources)
+
+
+_run_from_sources()
+
+from . import rig  # noqa: E402, F401

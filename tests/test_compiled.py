@@ -5,6 +5,8 @@ import ast
 import hashlib
 import importlib
 import importlib.machinery
+import os
+import shutil
 import subprocess
 import sys
 
@@ -28,10 +30,6 @@ AS_BUILT = {
 }
 FLIGHT = """
 import hashlib, sys
-from fwmav.tools.cosim.sources import use_sources
-
-if sys.argv[1] == "source":
-    use_sources()
 from fwmav.tools.cosim.inprocess import fly_in_process
 from fwmav.tools.experiments.scenarios import SCENARIOS
 import fwmav.components.plant
@@ -54,8 +52,13 @@ def test_every_module_the_models_run_is_compiled():
 
 
 def flight(kind, scenario, overrides):
+    environment = {**os.environ, "FWMAV_SOURCES": "1" if kind == "source" else "0"}
     done = subprocess.run(
-        [sys.executable, "-c", FLIGHT, kind, scenario, repr(overrides)], capture_output=True, text=True, check=False
+        [sys.executable, "-c", FLIGHT, kind, scenario, repr(overrides)],
+        capture_output=True,
+        text=True,
+        check=False,
+        env=environment,
     )
     assert done.returncode == 0, done.stderr
     return done.stdout.strip()
@@ -70,3 +73,17 @@ def test_the_compiled_models_fly_as_their_source_to_the_bit(scenario, overrides)
     assert compiled == flight("source", scenario, overrides)
     parameters = SCENARIOS[scenario].parameters()
     assert compiled != hashlib.sha256(fly_in_process(parameters, 2.4).tobytes()).hexdigest()  # the hash sees a change
+
+
+def test_a_module_edited_after_it_was_compiled_runs_from_its_source_with_a_warning(tmp_path):
+    package = tmp_path / "fwmav" / "components"
+    shutil.copytree(ROOT / "components", package, ignore=shutil.ignore_patterns("__pycache__"))
+    later = max(f.stat().st_mtime for f in package.glob("plant*")) + 10
+    os.utime(package / "plant.py", (later, later))  # edited after its compiled module was built
+    script = "import fwmav.components.plant as p, fwmav.components.controller as c; print(p.__file__, c.__file__)"
+    environment = {**os.environ, "PYTHONPATH": str(tmp_path), "FWMAV_SOURCES": "0"}
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=environment)
+    plant, controller = done.stdout.split()
+    assert plant == str(package / "plant.py") and controller.startswith(str(package / "controller.cpython"))
+    assert f"{package / 'plant.py'} changed after it was compiled" in done.stderr
+    assert "controller.py changed" not in done.stderr
