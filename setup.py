@@ -2,6 +2,8 @@
 cannot be compiled it runs interpreted, and either way gives the same flight to the bit
 (tests/test_compiled.py). The project's metadata is in pyproject.toml."""
 
+import os
+
 from Cython.Build import cythonize
 from setuptools import Extension, setup
 
@@ -12,7 +14,8 @@ setup(
         [Extension(f"fwmav.components.{name}", [f"components/{name}.py"], optional=True) for name in COMPILED],
         compiler_directives={"language_level": 3, "annotation_typing": False},  # Python semantics
         build_dir="build/cython",
-        nthreads=2,
+        nthreads=os.cpu_count() or 1,
         quiet=True,
-    )
+    ),
+    options={"build_ext": {"parallel": os.cpu_count() or 1}},  # the C compiler on every core
 )

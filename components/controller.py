@@ -165,27 +165,12 @@ class Controller:
         self.rd = self.reference.start
         self.wrench = (0.0, 0.0, 0.0, 0.0)
 
-    @cython.locals(
-        q0=cython.double,
-        q1=cython.double,
-        q2=cython.double,
-        q3=cython.double,
-        f=cython.double,
-        qe0=cython.double,
-        qe1=cython.double,
-        qe2=cython.double,
-        qe3=cython.double,
-        sign=cython.double,
-        K11=cython.double,
-        K12=cython.double,
-        K13=cython.double,
-        K21=cython.double,
-        K22=cython.double,
-        K23=cython.double,
-        w1=cython.double,
-        w2=cython.double,
-        w3=cython.double,
-    )
+    # fmt: off
+    @cython.locals(q0=cython.double, q1=cython.double, q2=cython.double, q3=cython.double, f=cython.double,
+        qe0=cython.double, qe1=cython.double, qe2=cython.double, qe3=cython.double, sign=cython.double,
+        K11=cython.double, K12=cython.double, K13=cython.double, K21=cython.double, K22=cython.double,
+        K23=cython.double, w1=cython.double, w2=cython.double, w3=cython.double)
+    # fmt: on
     def update(self, t, r, v, q, w):
         if not isfinite(sum(r) + sum(v) + sum(q) + sum(w)):
             raise ValueError(f"non-finite measurement r={tuple(r)} v={tuple(v)} q={tuple(q)} w={tuple(w)}")
@@ -240,26 +225,12 @@ class Controller:
         return CUTOFF_NONE
 
 
-@cython.locals(
-    fa1=cython.double,
-    fa2=cython.double,
-    fa3=cython.double,
-    psi=cython.double,
-    n=cython.double,
-    n1=cython.double,
-    b31=cython.double,
-    b32=cython.double,
-    b33=cython.double,
-    c1=cython.double,
-    c2=cython.double,
-    c3=cython.double,
-    b11=cython.double,
-    b12=cython.double,
-    b13=cython.double,
-    b21=cython.double,
-    b22=cython.double,
-    b23=cython.double,
-)
+# fmt: off
+@cython.locals(fa1=cython.double, fa2=cython.double, fa3=cython.double, psi=cython.double, n=cython.double,
+    n1=cython.double, b31=cython.double, b32=cython.double, b33=cython.double, c1=cython.double, c2=cython.double,
+    c3=cython.double, b11=cython.double, b12=cython.double, b13=cython.double, b21=cython.double, b22=cython.double,
+    b23=cython.double)
+# fmt: on
 def desired_attitude(fa, psi):
     """q_d from the desired force f_a and yaw psi (EQ12-EQ14); b3_d = n3 when f_a vanishes."""
     fa1, fa2, fa3 = fa

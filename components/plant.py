@@ -300,62 +300,19 @@ class Plant:
         return body_derivative(s, wrench, self.constants, self.gusts.wind, self.ground[1])
 
 
+# fmt: off
 @cython.ccall  # compiled (setup.py): a C function on C doubles, callable from Python
-@cython.locals(
-    F1=cython.double,
-    F2=cython.double,
-    F3=cython.double,
-    t1=cython.double,
-    t2=cython.double,
-    t3=cython.double,
-    m=cython.double,
-    J1=cython.double,
-    J2=cython.double,
-    J3=cython.double,
-    b=cython.double,
-    px=cython.double,
-    py=cython.double,
-    pz=cython.double,
-    c_yaw=cython.double,
-    o1=cython.double,
-    o2=cython.double,
-    o3=cython.double,
-    downwash=cython.double,
-    ground=cython.double,
-    r3=cython.double,
-    v1=cython.double,
-    v2=cython.double,
-    v3=cython.double,
-    q0=cython.double,
-    q1=cython.double,
-    q2=cython.double,
-    q3=cython.double,
-    w1=cython.double,
-    w2=cython.double,
-    w3=cython.double,
-    k=cython.double,
-    W1=cython.double,
-    W2=cython.double,
-    R11=cython.double,
-    R12=cython.double,
-    R13=cython.double,
-    R21=cython.double,
-    R22=cython.double,
-    R23=cython.double,
-    R31=cython.double,
-    R32=cython.double,
-    R33=cython.double,
-    u1=cython.double,
-    u2=cython.double,
-    Fd1=cython.double,
-    Fd2=cython.double,
-    B1=cython.double,
-    B2=cython.double,
-    T1=cython.double,
-    T2=cython.double,
-    T3=cython.double,
-    ground_length=cython.double,
-)
+@cython.locals(F1=cython.double, F2=cython.double, F3=cython.double, t1=cython.double, t2=cython.double,
+    t3=cython.double, m=cython.double, J1=cython.double, J2=cython.double, J3=cython.double, b=cython.double,
+    px=cython.double, py=cython.double, pz=cython.double, c_yaw=cython.double, o1=cython.double, o2=cython.double,
+    o3=cython.double, downwash=cython.double, ground=cython.double, r3=cython.double, v1=cython.double,
+    v2=cython.double, v3=cython.double, q0=cython.double, q1=cython.double, q2=cython.double, q3=cython.double,
+    w1=cython.double, w2=cython.double, w3=cython.double, k=cython.double, W1=cython.double, W2=cython.double,
+    R11=cython.double, R12=cython.double, R13=cython.double, R21=cython.double, R22=cython.double, R23=cython.double,
+    R31=cython.double, R32=cython.double, R33=cython.double, u1=cython.double, u2=cython.double, Fd1=cython.double,
+    Fd2=cython.double, B1=cython.double, B2=cython.double, T1=cython.double, T2=cython.double, T3=cython.double,
+    ground_length=cython.double)
+# fmt: on
 def body_derivative(s, wrench, constants, wind, ground_length):
     """Time derivative of the free-flying body's state s = (r, v, q, w), 13 floats, under the wings'
     body-frame force and torque `wrench` (6 floats): the body's `constants` (Plant.constants), the
@@ -404,18 +361,11 @@ def body_derivative(s, wrench, constants, wind, ground_length):
     )
 
 
+# fmt: off
 @cython.ccall
-@cython.locals(
-    dt=cython.double,
-    h=cython.double,
-    c=cython.double,
-    x=cython.double,
-    a=cython.double,
-    b=cython.double,
-    e=cython.double,
-    g=cython.double,
-    i=cython.Py_ssize_t,
-)
+@cython.locals(dt=cython.double, h=cython.double, c=cython.double, x=cython.double, a=cython.double, b=cython.double,
+    e=cython.double, g=cython.double, i=cython.Py_ssize_t)
+# fmt: on
 def rk4_step(s, dt, start, middle, end, constants, wind, ground_length):
     """The state after one RK4 step of dt seconds from s, its quaternion normalised; the wings' wrench
     at the step's start, middle and end, the rest as body_derivative takes it."""

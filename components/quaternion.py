@@ -13,16 +13,10 @@ import cython
 IDENTITY = (1.0, 0.0, 0.0, 0.0)
 
 
-@cython.locals(
-    a0=cython.double,
-    a1=cython.double,
-    a2=cython.double,
-    a3=cython.double,
-    b0=cython.double,
-    b1=cython.double,
-    b2=cython.double,
-    b3=cython.double,
-)
+# fmt: off
+@cython.locals(a0=cython.double, a1=cython.double, a2=cython.double, a3=cython.double, b0=cython.double,
+    b1=cython.double, b2=cython.double, b3=cython.double)
+# fmt: on
 def multiply(a, b):
     """Hamilton product a * b."""
     a0, a1, a2, a3 = a
@@ -71,19 +65,10 @@ def to_matrix(q):
     )
 
 
-@cython.locals(
-    r11=cython.double,
-    r12=cython.double,
-    r13=cython.double,
-    r21=cython.double,
-    r22=cython.double,
-    r23=cython.double,
-    r31=cython.double,
-    r32=cython.double,
-    r33=cython.double,
-    trace=cython.double,
-    s=cython.double,
-)
+# fmt: off
+@cython.locals(r11=cython.double, r12=cython.double, r13=cython.double, r21=cython.double, r22=cython.double,
+    r23=cython.double, r31=cython.double, r32=cython.double, r33=cython.double, trace=cython.double, s=cython.double)
+# fmt: on
 def from_matrix(R):
     """Unit quaternion (q0 >= 0) of a rotation matrix, robust for every attitude.
 
