@@ -11,7 +11,16 @@ COMPILED = ("air", "quaternion", "drive", "wings", "plant", "actuation", "mocap"
 
 setup(
     ext_modules=cythonize(
-        [Extension(f"fwmav.components.{name}", [f"components/{name}.py"], optional=True) for name in COMPILED],
+        [
+            # no fused multiply-add, which some targets' defaults allow: CPython's floats round every operation
+            Extension(
+                f"fwmav.components.{name}",
+                [f"components/{name}.py"],
+                extra_compile_args=["-ffp-contract=off"],
+                optional=True,
+            )
+            for name in COMPILED
+        ],
         compiler_directives={"language_level": 3, "annotation_typing": False},  # Python semantics
         build_dir="build/cython",
         nthreads=os.cpu_count() or 1,

@@ -1,9 +1,10 @@
 """The rig's math, no FMI in it: one module per component, each registered with its interface
 (registry.py); rig.py wires them. Importing the package registers the rig.
 
-setup.py compiles the modules the models' steps run (docs/speed.md). A compiled module older than its
-.py file (edited, or pulled, since the last `bash tools/setup.sh`) is not run: the .py is, with a
-warning. With FWMAV_SOURCES=1 in the environment every module runs from its .py, to compare the two.
+setup.py compiles the modules the models' steps run (docs/speed.md). In a source checkout, a compiled
+module older than its .py file (edited, or pulled, since the last `bash tools/setup.sh`) is not run:
+the .py is, with a warning. (An installed wheel is not checked: it is never edited, and pip writes its
+files in any order.) With FWMAV_SOURCES=1 every module runs from its .py, to compare the two.
 """
 
 import importlib.machinery
@@ -28,10 +29,12 @@ class _Sources:
 
 def _run_from_sources():
     every = os.environ.get("FWMAV_SOURCES") == "1"
+    checkout = (Path(__path__[0]).parent / "setup.py").is_file()
     for suffix in importlib.machinery.EXTENSION_SUFFIXES:
         for compiled in Path(__path__[0]).glob(f"*{suffix}"):
             source = compiled.with_name(compiled.name[: -len(suffix)] + ".py")
-            stale = source.is_file() and source.stat().st_mtime > compiled.stat().st_mtime
+            # whole seconds: the build copies a compiled module with its time cut to the second
+            stale = checkout and source.is_file() and int(source.stat().st_mtime) > int(compiled.stat().st_mtime)
             if stale and not every:
                 warnings.warn(
                     f"{source} changed after it was compiled: it runs from the .py file, slower, until "

@@ -9,6 +9,7 @@ import os
 import shutil
 import subprocess
 import sys
+import zipfile
 
 import pytest
 
@@ -75,15 +76,59 @@ def test_the_compiled_models_fly_as_their_source_to_the_bit(scenario, overrides)
     assert compiled != hashlib.sha256(fly_in_process(parameters, 2.4).tobytes()).hexdigest()  # the hash sees a change
 
 
-def test_a_module_edited_after_it_was_compiled_runs_from_its_source_with_a_warning(tmp_path):
+@pytest.mark.parametrize("checkout", [True, False])
+def test_a_module_edited_after_it_was_compiled_runs_from_its_source_with_a_warning(tmp_path, checkout):
+    """In a source checkout (setup.py beside components/); an installed wheel is never checked."""
     package = tmp_path / "fwmav" / "components"
     shutil.copytree(ROOT / "components", package, ignore=shutil.ignore_patterns("__pycache__"))
+    if checkout:
+        shutil.copyfile(ROOT / "setup.py", package.parent / "setup.py")
     later = max(f.stat().st_mtime for f in package.glob("plant*")) + 10
     os.utime(package / "plant.py", (later, later))  # edited after its compiled module was built
     script = "import fwmav.components.plant as p, fwmav.components.controller as c; print(p.__file__, c.__file__)"
     environment = {**os.environ, "PYTHONPATH": str(tmp_path), "FWMAV_SOURCES": "0"}
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=environment)
     plant, controller = done.stdout.split()
-    assert plant == str(package / "plant.py") and controller.startswith(str(package / "controller.cpython"))
-    assert f"{package / 'plant.py'} changed after it was compiled" in done.stderr
+    assert (plant == str(package / "plant.py")) == checkout and plant.startswith(str(package / "plant."))
+    assert controller.startswith(str(package / "controller.cpython"))
+    assert (f"{package / 'plant.py'} changed after it was compiled" in done.stderr) == checkout
     assert "controller.py changed" not in done.stderr
+
+
+NO_CYTHON = """
+import importlib.machinery, sys
+
+resources = sys.argv[1]
+
+
+class NoCython:
+    "As if Cython were not installed: `import cython` finds only the FMU's own cython.py."
+
+    @staticmethod
+    def find_spec(name, path=None, target=None):
+        if name == "cython":
+            return importlib.machinery.PathFinder.find_spec(name, [resources])
+        if name.split(".")[0] == "Cython":
+            raise ModuleNotFoundError(name)
+
+
+sys.meta_path.insert(0, NoCython)
+sys.path.insert(0, resources)  # as pythonfmu puts them
+import Plant
+
+slave = Plant.Plant(instance_name="plant", resources=resources)
+slave.exit_initialization_mode()
+assert slave.do_step(0.0, 0.0005) and slave.refusal is None
+for name in ("cython", "fwmav.components.plant", "fwmav.components.controller"):
+    assert sys.modules[name].__file__.startswith(resources), sys.modules[name].__file__
+assert "Cython" not in sys.modules
+"""
+
+
+def test_an_fmu_runs_its_sources_where_cython_is_not_installed(build_dir, tmp_path):
+    with zipfile.ZipFile(build_dir / "fmus" / "Plant.fmu") as fmu:
+        fmu.extractall(tmp_path)
+    done = subprocess.run(
+        [sys.executable, "-c", NO_CYTHON, str(tmp_path / "resources")], capture_output=True, text=True, cwd=tmp_path
+    )
+    assert done.returncode == 0, done.stderr

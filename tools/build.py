@@ -3,8 +3,11 @@
 installed), the wrappers' base, and the component's own extra sources. The FMUs carry the models'
 Python sources, not the modules setup.py compiles from them: a host in a process that has imported
 fwmav (our master; ecos and libcosim through their Python packages) runs the compiled ones, any other
-the sources, and the two fly alike to the bit (tests/test_compiled.py)."""
+the sources, and the two fly alike to the bit (tests/test_compiled.py). Each FMU also carries
+Cython's pure-Python shadow module as `cython.py`, which the sources import for their type
+declarations, so that they run where Cython is not installed."""
 
+import importlib.util
 import json
 import shutil
 import tempfile
@@ -37,12 +40,14 @@ def build_fmus(out, components=None) -> dict[str, Path]:
         shutil.copytree(COMPONENTS, package / "components", ignore=shutil.ignore_patterns("__pycache__", "*.so"))
         values = Path(staging) / DEFAULTS_FILE  # each FMU's defaults, computed once (fmus/fwmav_slave.py)
         values.write_text(json.dumps({name: defaults(name) for name in REGISTRY}))
+        shadow = Path(staging) / "cython.py"  # the models' `import cython`, where Cython is not installed
+        shutil.copyfile(Path(importlib.util.find_spec("Cython.Shadow").origin), shadow)
         for component in components or REGISTRY.values():  # built aside, then renamed when whole
             fmu = Path(
                 FmuBuilder.build_FMU(
                     wrapper(component),
                     dest=Path(staging) / "built",
-                    project_files=[package, FMU_SOURCES / "fwmav_slave.py", values, *component.sources],
+                    project_files=[package, FMU_SOURCES / "fwmav_slave.py", values, shadow, *component.sources],
                     needsExecutionTool=False,
                 )
             )
