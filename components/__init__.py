@@ -30,19 +30,20 @@ class _Sources:
 def _run_from_sources():
     every = os.environ.get("FWMAV_SOURCES") == "1"
     checkout = (Path(__path__[0]).parent / "setup.py").is_file()
-    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
-        for compiled in Path(__path__[0]).glob(f"*{suffix}"):
-            source = compiled.with_name(compiled.name[: -len(suffix)] + ".py")
-            # whole seconds: the build copies a compiled module with its time cut to the second
-            stale = checkout and source.is_file() and int(source.stat().st_mtime) > int(compiled.stat().st_mtime)
-            if stale and not every:
-                warnings.warn(
-                    f"{source} changed after it was compiled: it runs from the .py file, slower, until "
-                    f"`bash tools/setup.sh` compiles it again",
-                    stacklevel=3,
-                )
-            if stale or every:
-                _Sources.names.add(f"{__name__}.{source.stem}")
+    for compiled in Path(__path__[0]).iterdir():
+        source = compiled.with_name(compiled.name.split(".", 1)[0] + ".py")
+        if not compiled.name.endswith(tuple(importlib.machinery.EXTENSION_SUFFIXES)) or not source.is_file():
+            continue
+        # whole seconds: the build copies a compiled module with its time cut to the second
+        stale = checkout and int(source.stat().st_mtime) > int(compiled.stat().st_mtime)
+        if stale and not every:
+            warnings.warn(
+                f"{source} changed after it was compiled: it runs from the .py file, slower, until "
+                f"`bash tools/setup.sh` compiles it again",
+                stacklevel=3,
+            )
+        if stale or every:
+            _Sources.names.add(f"{__name__}.{source.stem}")
     if _Sources.names and _Sources not in sys.meta_path:
         sys.meta_path.insert(0, _Sources)
 

@@ -178,7 +178,7 @@ class Plant:
             self.c_yaw,
             *self.tau_offset,
             p["downwash_pitch"],
-            p["ground_effect"],
+            *self.ground,
         )
         self.dt_internal = p["dt_internal"]
         # state = (r, v, q, w): 13 floats, one list, so that a step packs nothing
@@ -240,9 +240,7 @@ class Plant:
             if self.on_table and not self._lifts_off():
                 continue
             self.on_table = False
-            self.state = rk4_step(
-                self.state, dt, *wrenches[2 * k : 2 * k + 3], self.constants, self.gusts.wind, self.ground[1]
-            )
+            self.state = rk4_step(self.state, dt, *wrenches[2 * k : 2 * k + 3], self.constants, self.gusts.wind)
             if not isfinite(sum(self.state)):
                 raise ValueError(
                     f"the body's state is no longer finite (r = {self.r}, w = {self.w}): the flight diverged"
@@ -297,7 +295,7 @@ class Plant:
     def derivative(self, s, wrench):
         """Time derivative of the free-flying body's state s (13 floats) under the wings' body-frame
         force and torque `wrench` (6 floats), in the air as it blows now."""
-        return body_derivative(s, wrench, self.constants, self.gusts.wind, self.ground[1])
+        return body_derivative(s, wrench, self.constants, self.gusts.wind)
 
 
 # fmt: off
@@ -313,12 +311,12 @@ class Plant:
     Fd2=cython.double, B1=cython.double, B2=cython.double, T1=cython.double, T2=cython.double, T3=cython.double,
     ground_length=cython.double)
 # fmt: on
-def body_derivative(s, wrench, constants, wind, ground_length):
+def body_derivative(s, wrench, constants, wind):
     """Time derivative of the free-flying body's state s = (r, v, q, w), 13 floats, under the wings'
-    body-frame force and torque `wrench` (6 floats): the body's `constants` (Plant.constants), the
-    wind (W1, W2) in m/s and the ground effect's decay length (m)."""
+    body-frame force and torque `wrench` (6 floats): the body's `constants` (Plant.constants) and the
+    wind (W1, W2) in m/s."""
     F1, F2, F3, t1, t2, t3 = wrench
-    m, J1, J2, J3, b, px, py, pz, c_yaw, o1, o2, o3, downwash, ground = constants
+    m, J1, J2, J3, b, px, py, pz, c_yaw, o1, o2, o3, downwash, ground, ground_length = constants
     _, _, r3, v1, v2, v3, q0, q1, q2, q3, w1, w2, w3 = s
     if ground:
         k = air.ground_effect(ground, ground_length, r3)
@@ -366,14 +364,14 @@ def body_derivative(s, wrench, constants, wind, ground_length):
 @cython.locals(dt=cython.double, h=cython.double, c=cython.double, x=cython.double, a=cython.double, b=cython.double,
     e=cython.double, g=cython.double, i=cython.Py_ssize_t)
 # fmt: on
-def rk4_step(s, dt, start, middle, end, constants, wind, ground_length):
+def rk4_step(s, dt, start, middle, end, constants, wind):
     """The state after one RK4 step of dt seconds from s, its quaternion normalised; the wings' wrench
     at the step's start, middle and end, the rest as body_derivative takes it."""
     h = 0.5 * dt
-    k1 = body_derivative(s, start, constants, wind, ground_length)
-    k2 = body_derivative(_plus(s, h, k1), middle, constants, wind, ground_length)
-    k3 = body_derivative(_plus(s, h, k2), middle, constants, wind, ground_length)
-    k4 = body_derivative(_plus(s, dt, k3), end, constants, wind, ground_length)
+    k1 = body_derivative(s, start, constants, wind)
+    k2 = body_derivative(_plus(s, h, k1), middle, constants, wind)
+    k3 = body_derivative(_plus(s, h, k2), middle, constants, wind)
+    k4 = body_derivative(_plus(s, dt, k3), end, constants, wind)
     c = dt / 6.0
     after = []
     for i in range(13):  # an indexed loop: compiled, it runs on the C doubles declared above

@@ -446,6 +446,7 @@ class Master:
                     status, reason = stop
                     break
                 t = tick * base
+                t_c = c_double(t)  # the step's start, for every FMU due
                 due = schedule[tick % period]
                 failed = None
                 for fmu in due:
@@ -456,7 +457,7 @@ class Master:
                             failed = "fmi2SetReal"
                             break
                         fmu.last_inputs = new
-                    if fmu.do_step(fmu.component, c_double(t), fmu.step_size, 1) > 1:
+                    if fmu.do_step(fmu.component, t_c, fmu.step_size, 1) > 1:
                         failed = "fmi2DoStep"
                         break
                 if failed:

@@ -74,7 +74,7 @@ class Pacer:
         self.overruns = self.streak = self.longest_streak = 0  # streak: consecutive overruns now
         self.window = max(1, round(WINDOW_S / base_step))  # ticks per point of timing.png
         self.windows: list[tuple[float, float, float]] = []  # (schedule time s, largest execution, largest lateness)
-        self._worst, self._last = (0.0, 0.0), 0.0
+        self._worst_execution = self._worst_lateness = 0.0  # in the window that is open
         self.idle, self.idle_cost = None, IDLE_MARGIN_S  # the background work, and what it last took (s)
         self.t0 = None
 
@@ -117,11 +117,13 @@ class Pacer:
         execution, lateness = ended - self.started, self.started - self.release
         self.execution.add(execution)
         self.lateness.add(lateness)
-        self._worst = (max(self._worst[0], execution), max(self._worst[1], lateness))
-        self._last = (k + 1) * self.period * self.speed
+        if execution > self._worst_execution:
+            self._worst_execution = execution
+        if lateness > self._worst_lateness:
+            self._worst_lateness = lateness
         if (k + 1) % self.window == 0:
-            self.windows.append((self._last, *self._worst))
-            self._worst = (0.0, 0.0)
+            self.windows.append(self._open_window())
+            self._worst_execution = self._worst_lateness = 0.0
         if ended > self.release + self.period:
             self.overruns += 1
             self.streak += 1
@@ -133,7 +135,11 @@ class Pacer:
     def drawn(self) -> list[tuple[float, float, float]]:
         """The windows of timing.png, the last one however short."""
         partial = self.execution.n % self.window
-        return self.windows + ([(self._last, *self._worst)] if partial else [])
+        return self.windows + ([self._open_window()] if partial else [])
+
+    def _open_window(self):
+        """(schedule time s at the last tick's end, largest execution, largest lateness) of the open window."""
+        return (self.execution.n * self.period * self.speed, self._worst_execution, self._worst_lateness)
 
     def summary(self) -> dict:
         """The timing fields of summary.json (durations in s)."""

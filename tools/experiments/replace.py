@@ -9,10 +9,11 @@ them others (bound in the archive, so that every host sets them). The archive it
 values bound) is written to the result folder, so that the same flight runs in every host.
 """
 
-import sys
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
+import fmpy
+import numpy as np
 from fmpy import read_model_description
 
 from fwmav.components.controller import Reference
@@ -21,7 +22,6 @@ from fwmav.tools.ssp import SspError
 from fwmav.tools.ssp.archive import MAX_MEMBER_BYTES, extract_fmu, file_sha256
 
 FLOWN = "flown.ssp"  # the archive a run with a replaced FMU flies, in its result folder
-BINARIES, SUFFIX = {"linux": ("linux64", ".so"), "darwin": ("darwin64", ".dylib")}.get(sys.platform, ("win64", ".dll"))
 _EXPONENTS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
 
@@ -85,7 +85,7 @@ def check_fmu(component: str, path: Path, needed: dict, workdir: Path) -> dict:
     description = _description(path, Path(workdir) / f"check-{component}", where)
     if description.coSimulation is None:
         raise ReplacementError(f"{where}: an FMI 2.0 model exchange FMU; the rig flies FMI 2.0 co-simulation FMUs")
-    library = f"binaries/{BINARIES}/{description.coSimulation.modelIdentifier}{SUFFIX}"
+    library = f"binaries/{fmpy.platform}/{description.coSimulation.modelIdentifier}{fmpy.sharedLibraryExtension}"
     if not (Path(workdir) / f"check-{component}" / library).is_file():
         raise ReplacementError(f"{where}: no {library}, the library this machine's hosts load")
     variables = {v.name: v for v in description.modelVariables}
@@ -166,9 +166,11 @@ class ReferenceDeviation:
         self.index = [columns.index(f"controller.rd{i}") for i in (1, 2, 3)]
 
     def add(self, block):
-        for row in block:
-            expected = self.reference(max(row[0] - self.period, 0.0))[0]
-            self.largest = max(self.largest, *(abs(row[j] - x) for j, x in zip(self.index, expected)))
+        expected = [self.reference(max(t - self.period, 0.0))[0] for t in block[:, 0].tolist()]
+        distances = np.abs(block[:, self.index] - expected)
+        distances = distances[~np.isnan(distances)]  # as max() passed over them
+        if distances.size:
+            self.largest = max(self.largest, float(distances.max()))
 
 
 def _si(base) -> str:
