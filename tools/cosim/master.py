@@ -18,7 +18,6 @@ one fmi2DoStep and one fmi2GetReal, through ctypes arrays built once.
 
 import math
 import operator
-import re
 import time
 from contextlib import nullcontext
 from ctypes import byref, c_double, c_size_t, c_uint, c_void_p
@@ -39,7 +38,7 @@ from fmpy.logging import addLoggerProxy
 
 from fwmav.components.parameters import FMI_INTEGER_MAX, FMI_INTEGER_MIN
 from fwmav.tools.cosim.recording import STATUS_COMPLETED, STATUS_ERROR, STATUS_OVERRUN, Recorder, Result, StopRule
-from fwmav.tools.ssp import SspError
+from fwmav.tools.ssp import IDENTIFIER, SspError
 from fwmav.tools.ssp.archive import extract_fmu
 from fwmav.tools.ssp.structure import SystemSpec
 
@@ -157,7 +156,7 @@ def open_fmu(spec, folder):
     if description.coSimulation is None:
         raise MasterError(f"component {spec.name}: {label} is not an FMI 2.0 co-simulation FMU")
     identifier = description.coSimulation.modelIdentifier
-    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", identifier or ""):
+    if not IDENTIFIER.fullmatch(identifier or ""):
         raise MasterError(f"component {spec.name}: {label}: model identifier {identifier!r} is not a plain name")
     return unzipped, description
 

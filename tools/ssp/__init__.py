@@ -9,6 +9,7 @@ One `SystemStructure.ssd` serves every host (docs/ssp.md says why each choice is
   name; hosts that apply every binding get the same values because an archive binds one set).
 """
 
+import re
 from xml.etree import ElementTree as ET
 
 NS = {
@@ -18,6 +19,7 @@ NS = {
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
     "fwmav": "https://fwmav.invalid/SSP/annotations",
 }
+IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")  # a component name or model identifier: never a path
 ROBOT_ANNOTATION = "org.fwmav.robot"  # ssc:Annotation type of the robot a parameter set describes
 for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)

@@ -4,7 +4,6 @@ streamed chunks within size limits, every member's path checked first (docs/ssp.
 import hashlib
 import io
 import os
-import re
 import stat
 import zipfile
 import zlib
@@ -12,7 +11,7 @@ from contextlib import contextmanager
 from pathlib import Path, PurePosixPath
 from xml.etree import ElementTree as ET
 
-from . import NS, VALUE_TAGS, SspError, q, shallow, shown, unsafe_path
+from . import IDENTIFIER, NS, VALUE_TAGS, SspError, q, shallow, shown, unsafe_path
 from .write import parameter_set
 
 MAX_MEMBERS = 10_000  # members of one zip (an .ssp, an FMU)
@@ -278,7 +277,7 @@ def replace_fmus(archive, target, fmus, values=None, set_name="replaced"):
             if name not in fmus:
                 used |= sources
                 continue
-            if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+            if not IDENTIFIER.fullmatch(name):
                 raise SspError(f"{where}: component {shown(name)}: not a plain name, so no member is named after it")
             member = f"resources/{REPLACED}/{name}.fmu"
             added[member] = Path(fmus[name]).read_bytes()

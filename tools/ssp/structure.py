@@ -7,11 +7,10 @@ from pathlib import Path
 from typing import NamedTuple
 from xml.etree import ElementTree as ET
 
-from . import NS, ROBOT_ANNOTATION, VALUE_TAGS, SspError, archive, q, shallow, shown, unsafe_path
+from . import IDENTIFIER, NS, ROBOT_ANNOTATION, VALUE_TAGS, SspError, archive, q, shallow, shown, unsafe_path
 from .archive import extract_archive, member_label
 
 ARCHIVE_FOLDER = "archive"  # open_system extracts an .ssp into workdir/ARCHIVE_FOLDER
-_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 _REAL = re.compile(r"[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)([eE][+-]?[0-9]+)?")
 _INTEGER = re.compile(r"[+-]?[0-9]+")
 
@@ -98,7 +97,7 @@ def read_system(ssd_path, label=None):
     components, sets, robots = [], set(), set()
     for node in root.iter(q("ssd", "Component")):
         name = node.get("name")
-        if name is None or not _IDENTIFIER.fullmatch(name):
+        if name is None or not IDENTIFIER.fullmatch(name):
             raise SspError(f"{where}: component name {name!r} is not a plain identifier ([A-Za-z_][A-Za-z0-9_]*)")
         if any(c.name == name for c in components):
             raise SspError(f"{where}: two components named {name}")
