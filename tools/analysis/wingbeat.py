@@ -23,7 +23,7 @@ def roll_pitch_deg(q0, q1, q2, q3):
 
 def attitude_deg(result):
     """(roll, pitch) of the body at every row of a result, in degrees."""
-    return _roll_pitch(result.data, result.columns)
+    return rows_roll_pitch(result.data, result.columns)
 
 
 def flight_window(stretch, dt, wingbeat_hz):
@@ -59,7 +59,8 @@ def amplitude_at(t, x, frequency):
     return float(2 * abs(np.sum(w * (x - np.mean(x)) * np.exp(-2j * np.pi * frequency * t))) / np.sum(w))
 
 
-def _roll_pitch(rows, columns):
+def rows_roll_pitch(rows, columns):
+    """(roll, pitch) in degrees of the body at each of `rows` (named by `columns`)."""
     col = {name: i for i, name in enumerate(columns)}
     return roll_pitch_deg(*(rows[:, col[f"plant.q{j}"]] for j in range(4)))
 
@@ -69,7 +70,7 @@ def oscillation(rows, columns, wingbeat_hz):
     the analysed window's rows."""
     fields = {"wingbeat_hz": wingbeat_hz, "wingbeat_roll_amplitude_deg": None, "wingbeat_pitch_amplitude_deg": None}
     if len(rows):
-        roll, pitch = _roll_pitch(rows, columns)
+        roll, pitch = rows_roll_pitch(rows, columns)
         fields["wingbeat_roll_amplitude_deg"] = amplitude_at(rows[:, 0], roll, wingbeat_hz)
         fields["wingbeat_pitch_amplitude_deg"] = amplitude_at(rows[:, 0], pitch, wingbeat_hz)
     return fields
@@ -86,7 +87,7 @@ def plot_wingbeats(rows, columns, summary, wingbeat_hz, path, beats=5):
     fig.subplots_adjust(left=0.1, right=0.97, bottom=0.08, top=0.93, hspace=0.3)  # fixed: tight_layout is slow
     if len(rows):
         t = rows[:, 0]
-        roll, pitch = _roll_pitch(rows, columns)
+        roll, pitch = rows_roll_pitch(rows, columns)
         middle = len(t) // 2
         shown = slice(middle, middle + int(round(beats / (wingbeat_hz * (t[1] - t[0])))) + 1)
         top.plot(1000 * (t[shown] - t[shown][0]), roll[shown], "C1.-", lw=1, label="roll")

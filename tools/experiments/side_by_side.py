@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from fwmav.tools.analysis.compare import load_result
-from fwmav.tools.analysis.wingbeat import roll_pitch_deg
+from fwmav.tools.analysis.wingbeat import rows_roll_pitch
 from fwmav.tools.experiments.scenarios import SCENARIOS
 
 FIGURE = "side-by-side.png"
@@ -40,7 +40,7 @@ def plot_side_by_side(flights: dict[str, Path], path: Path) -> None:
             if i == 3:
                 reference = np.maximum(reference, 0.0)  # the landing reference ends below the table
             errors.plot(t, 1000 * (data[:, col[f"plant.r{i}"]] - reference), lw=0.8, label=f"$e_{i}$")
-        roll, pitch = roll_pitch_deg(*(data[:, col[f"plant.q{j}"]] for j in range(4)))
+        roll, pitch = rows_roll_pitch(data, names)
         attitude.plot(t, roll, "C1", lw=0.8, label="roll")
         attitude.plot(t, pitch, "C2", lw=0.8, label="pitch")
         limits = channel_limits(scenario)
