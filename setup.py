@@ -3,11 +3,20 @@ cannot be compiled it runs interpreted, and either way gives the same flight to 
 (tests/test_compiled.py). The project's metadata is in pyproject.toml."""
 
 import os
+import shutil
+from pathlib import Path
 
 from Cython.Build import cythonize
 from setuptools import Extension, setup
 
 COMPILED = ("air", "quaternion", "drive", "wings", "plant", "actuation", "mocap", "controller")
+MASTER = "exchange"  # tools/cosim/exchange.py: the master's inner loop, its FMI calls straight to the FMUs
+
+# Cython looks for a module's .pxd under its full name, fwmav/tools/cosim/exchange.pxd, a layout this repository
+# does not have (package-dir in pyproject.toml): a copy there
+INCLUDE = Path("build/include")
+(INCLUDE / "fwmav/tools/cosim").mkdir(parents=True, exist_ok=True)
+shutil.copyfile(f"tools/cosim/{MASTER}.pxd", INCLUDE / f"fwmav/tools/cosim/{MASTER}.pxd")
 
 setup(
     ext_modules=cythonize(
@@ -20,9 +29,11 @@ setup(
                 optional=True,
             )
             for name in COMPILED
-        ],
+        ]
+        + [Extension(f"fwmav.tools.cosim.{MASTER}", [f"tools/cosim/{MASTER}.py"], optional=True)],
         compiler_directives={"language_level": 3, "annotation_typing": False},  # Python semantics
         build_dir="build/cython",
+        include_path=[str(INCLUDE)],
         nthreads=os.cpu_count() or 1,
         quiet=True,
     ),

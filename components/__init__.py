@@ -15,27 +15,31 @@ from pathlib import Path
 
 
 class _Sources:
-    """Finds the modules named in `names` in their .py files, not the compiled ones beside them."""
+    """Finds the modules named in `folders` in their .py files, not the compiled ones beside them."""
 
-    names = set()
+    folders = {}  # module name: the folder of its .py file
 
     @classmethod
     def find_spec(cls, name, path=None, target=None):
-        if name not in cls.names:
+        if name not in cls.folders:
             return None
-        sources = importlib.machinery.FileFinder(__path__[0], (importlib.machinery.SourceFileLoader, [".py"]))
+        sources = importlib.machinery.FileFinder(cls.folders[name], (importlib.machinery.SourceFileLoader, [".py"]))
         return sources.find_spec(name)
 
 
-def _run_from_sources():
+CHECKOUT = (Path(__path__[0]).parent / "setup.py").is_file()  # a source checkout, not an installed wheel
+
+
+def run_from_sources(package: str, folder: str) -> None:
+    """Have the compiled modules of a package (its name, its folder) that are stale, or all with
+    FWMAV_SOURCES=1, run from their .py files: called by each package setup.py compiles modules of."""
     every = os.environ.get("FWMAV_SOURCES") == "1"
-    checkout = (Path(__path__[0]).parent / "setup.py").is_file()
-    for compiled in Path(__path__[0]).iterdir():
+    for compiled in Path(folder).iterdir():
         source = compiled.with_name(compiled.name.split(".", 1)[0] + ".py")
         if not compiled.name.endswith(tuple(importlib.machinery.EXTENSION_SUFFIXES)) or not source.is_file():
             continue
         # whole seconds: the build copies a compiled module with its time cut to the second
-        stale = checkout and int(source.stat().st_mtime) > int(compiled.stat().st_mtime)
+        stale = CHECKOUT and int(source.stat().st_mtime) > int(compiled.stat().st_mtime)
         if stale and not every:
             warnings.warn(
                 f"{source} changed after it was compiled: it runs from the .py file, slower, until "
@@ -43,11 +47,11 @@ def _run_from_sources():
                 stacklevel=3,
             )
         if stale or every:
-            _Sources.names.add(f"{__name__}.{source.stem}")
-    if _Sources.names and _Sources not in sys.meta_path:
+            _Sources.folders[f"{package}.{source.stem}"] = folder
+    if _Sources.folders and _Sources not in sys.meta_path:
         sys.meta_path.insert(0, _Sources)
 
 
-_run_from_sources()
+run_from_sources(__name__, __path__[0])
 
 from . import rig  # noqa: E402, F401

@@ -18,11 +18,12 @@ from fwmav.tools.build import ROOT
 from fwmav.tools.cosim.inprocess import fly_in_process
 from fwmav.tools.experiments.scenarios import SCENARIOS
 
-COMPILED = next(
-    ast.literal_eval(node.value)
+SETUP = {
+    node.targets[0].id: ast.literal_eval(node.value)
     for node in ast.parse((ROOT / "setup.py").read_text()).body
-    if isinstance(node, ast.Assign) and node.targets[0].id == "COMPILED"
-)
+    if isinstance(node, ast.Assign) and node.targets[0].id in ("COMPILED", "MASTER")
+}
+COMPILED = SETUP["COMPILED"]
 AS_BUILT = {
     "plant.ground_effect": 0.2,
     "plant.gust_sigma": 0.3,
@@ -50,6 +51,10 @@ def test_every_module_the_models_run_is_compiled():
         assert module.__file__.endswith(suffix), f"{module.__name__} runs from {module.__file__}: run tools/setup.sh"
     for component in REGISTRY.values():
         assert component.model.__module__.rsplit(".", 1)[-1] in COMPILED, f"{component.name}'s model is not compiled"
+    exchange = importlib.import_module(f"fwmav.tools.cosim.{SETUP['MASTER']}")
+    assert exchange.__file__.endswith(suffix), (
+        f"the master's exchange runs from {exchange.__file__}: run tools/setup.sh"
+    )
 
 
 def flight(kind, scenario, overrides):
@@ -74,6 +79,47 @@ def test_the_compiled_models_fly_as_their_source_to_the_bit(scenario, overrides)
     assert compiled == flight("source", scenario, overrides)
     parameters = SCENARIOS[scenario].parameters()
     assert compiled != hashlib.sha256(fly_in_process(parameters, 2.4).tobytes()).hexdigest()  # the hash sees a change
+
+
+MASTER_FLIGHT = """
+import hashlib, sys, tempfile
+import fwmav.tools.cosim.exchange as exchange
+from fwmav.tools.cosim.master import Master
+from fwmav.tools.ssp.structure import open_system
+assert exchange.__file__.endswith(".py") == (sys.argv[1] == "source"), exchange.__file__
+archive, overrides, every, finite = sys.argv[2], eval(sys.argv[3]), int(sys.argv[4]), sys.argv[5] == "1"
+with tempfile.TemporaryDirectory() as work:
+    master = Master(open_system(archive, work), work, overrides, record_every=every, check_finite=finite,
+                    stop_signals=("controller.safety_cutoff",))
+    result = master.run(2.5)
+print(result.status, result.end_time, result.rows, hashlib.sha256(result.data.tobytes()).hexdigest())
+"""
+
+
+@pytest.mark.parametrize(
+    "overrides, every, finite, status",
+    [
+        (AS_BUILT, 1, False, "completed"),
+        (AS_BUILT, 7, True, "completed"),
+        ({"mocap.sigma_r": 1e308}, 3, False, "error"),  # the controller's doStep fails mid-flight
+        ({"controller.box3": 0.05}, 1, True, "safety_cutoff"),  # the controller's cut-off (a stop signal) at 2 s
+    ],
+)
+def test_the_masters_compiled_exchange_flies_as_its_source_to_the_bit(build_dir, overrides, every, finite, status):
+    """Through the four FMUs: the same status, end, rows and data, recorded every tick or every 7th."""
+    flights = []
+    for kind in ("compiled", "source"):
+        done = subprocess.run(
+            [sys.executable, "-c", MASTER_FLIGHT, kind, str(build_dir / "ssp" / "robobee-hover.ssp"), repr(overrides)]
+            + [str(every), "1" if finite else "0"],
+            capture_output=True,
+            text=True,
+            env={**os.environ, "FWMAV_SOURCES": "1" if kind == "source" else "0"},
+        )
+        assert done.returncode == 0, done.stderr
+        flights.append(done.stdout.split())
+    assert flights[0] == flights[1]
+    assert flights[0][0] == status
 
 
 @pytest.mark.parametrize("checkout", [True, False])

@@ -1,6 +1,7 @@
 """The composed rig: the four FMUs under the fmpy master, flying the paper's scenarios."""
 
 import json
+import sys
 
 import numpy as np
 import pytest
@@ -133,3 +134,11 @@ def test_master_flies_the_documented_coupling_scheme_to_the_last_bit(build_dir, 
     direct = fly_in_process(SCENARIOS["robobee-hover"].parameters(), 3.0)
     assert d["plant.r3"].max() > 0.02  # the comparison covers flight
     assert np.array_equal(through_fmus, direct)
+
+
+def test_flying_our_fmus_leaves_no_copy_of_fwmav_on_the_path(build_dir, tmp_path):
+    """pythonfmu puts an FMU's resources on the host's path: a process spawned after (a campaign's worker)
+    would import the FMU's copy of fwmav, interpreted and of that build, instead of the installed one."""
+    before = list(sys.path)
+    run("robobee-hover", out=tmp_path, build_dir=build_dir, stop_time=0.01)
+    assert sys.path == before

@@ -17,13 +17,15 @@ one fmi2DoStep and one fmi2GetReal, through ctypes arrays built once.
 """
 
 import math
-import operator
+import sys
 import time
+from collections import Counter
 from contextlib import nullcontext
 from ctypes import byref, c_double, c_size_t, c_uint, c_void_p
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 from fmpy import calloc, free, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
@@ -37,7 +39,16 @@ from fmpy.fmi2 import (
 from fmpy.logging import addLoggerProxy
 
 from fwmav.components.parameters import FMI_INTEGER_MAX, FMI_INTEGER_MIN
-from fwmav.tools.cosim.recording import STATUS_COMPLETED, STATUS_ERROR, STATUS_OVERRUN, Recorder, Result, StopRule
+from fwmav.tools.cosim.exchange import FULL, SET_FAILED, STEP_FAILED, STOPPED, Exchange
+from fwmav.tools.cosim.recording import (
+    BLOCK_ROWS,
+    STATUS_COMPLETED,
+    STATUS_ERROR,
+    STATUS_OVERRUN,
+    Recorder,
+    Result,
+    StopRule,
+)
 from fwmav.tools.ssp import IDENTIFIER, SspError
 from fwmav.tools.ssp.archive import extract_fmu
 from fwmav.tools.ssp.structure import SystemSpec
@@ -53,6 +64,7 @@ class MasterError(Exception):
 
 
 PACED_ROWS = 8  # rows of result.csv a paced run writes at a time, in a tick's idle time
+CHUNK_TICKS = 1000  # base ticks the exchange runs between two looks at a stop request (Ctrl-C)
 
 
 @dataclass(frozen=True)
@@ -186,6 +198,7 @@ class _Fmu:
             raise MasterError(
                 f"component {spec.name}: {spec.fmu_label or spec.fmu}: cannot be loaded ({error})"
             ) from None
+        path = list(sys.path)
         try:
             self.slave.instantiate(callbacks=logger.callbacks, loggingOn=True)  # else pythonfmu drops the messages
         except Exception as error:
@@ -193,6 +206,12 @@ class _Fmu:
                 f"component {spec.name}: {spec.fmu_label or spec.fmu}: cannot be instantiated "
                 f"({error}: {logger.last(spec.name)})"
             ) from None
+        finally:
+            # pythonfmu puts the FMU's resources first on this process's path. Ours hold a copy of fwmav, which
+            # a process spawned from this one (a campaign's worker) would import, interpreted, instead of this one
+            for entry, count in (Counter(sys.path) - Counter(path)).items():
+                for _ in range(count if (Path(entry) / "fwmav").is_dir() else 0):
+                    sys.path.remove(entry)
         self.instantiated, self.initialized = True, False
 
     def variable(self, name, where):
@@ -228,22 +247,14 @@ class _Fmu:
             raise MasterError(f"{where}: {self.name}.{name}: {value!r} is not a number") from None
 
     def prepare_exchange(self, sources, base):
-        """sources: bus index of each input, in input order; outputs go to a contiguous bus slice."""
+        """sources: bus index of each input, in input order; outputs go to a contiguous bus slice. The
+        exchange (tools.cosim.exchange) calls the FMU through the buffers and functions made here."""
         self.inputs = list(sources)
         n_in, n_out = len(self.inputs), len(self.outputs)
-        # gather(bus) -> the input values as a tuple, in C
-        self.gather = (
-            operator.itemgetter(*self.inputs)
-            if n_in > 1
-            else (lambda bus: (bus[self.inputs[0]],))
-            if n_in
-            else (lambda bus: ())
-        )
         self.in_vr = (c_uint * n_in)(*[self.variables[name].valueReference for name in self.input_names])
         self.in_values = (c_double * n_in)()
         self.out_vr = (c_uint * n_out)(*[v.valueReference for v in self.outputs])
         self.out_values = (c_double * n_out)()
-        self.last_inputs = None
         # The three per-step calls, as fresh function pointers without argtypes, given ctypes values of
         # the C types built once: fmpy's argtypes check costs 0.7 us a call (docs/speed.md).
         dll = self.slave.dll
@@ -258,7 +269,6 @@ class _Fmu:
             self.slave.terminate()
             self.initialized = False
         self.slave.reset()
-        self.last_inputs = None
 
     def free(self):
         if self.instantiated:
@@ -421,53 +431,34 @@ class Master:
     def _loop(self, n_ticks, recorder, progress, stop_request, pacer):
         fmus, bus_index, logger = self.fmus, self.bus_index, self.logger
         base = self.base_ns / NANOSECONDS
-        period = math.lcm(*(f.decimation for f in fmus))
-        schedule = [[f for f in fmus if phase % f.decimation == 0] for phase in range(period)]
-        bus = [0.0] * len(bus_index)
-        for fmu in fmus:
-            _read_outputs(fmu, bus)
-        rule = StopRule([f"{c}.{v}" for c, v in bus_index], self.stop_signals, stop_request, finite=self.check_finite)
-        status, reason, tick = STATUS_COMPLETED, "reached the stop time", 0
-        every = self.record_every
-        record = recorder.append
+        columns = [f"{c}.{v}" for c, v in bus_index]
+        rule = StopRule(columns, self.stop_signals, stop_request, finite=self.check_finite)
+        exchange = Exchange(fmus, len(columns), base, rule.stops, self.check_finite)
+        rows = np.empty((BLOCK_ROWS, 1 + len(columns)))  # the exchange records into it, the recorder takes it whole
+        filled, status, reason, tick = 0, STATUS_COMPLETED, "reached the stop time", 0
         started = time.perf_counter()
         report = max(1, n_ticks // 100)
-        recorded = -1
+        chunk = 1 if pacer else CHUNK_TICKS
         with pacer.running(lambda: recorder.write_some(PACED_ROWS)) if pacer else nullcontext():
             while tick < n_ticks:
                 if pacer:
                     pacer.wait(tick)
-                if tick % every == 0:
-                    record([tick * base, *bus])
-                    recorded = tick
                 stop = rule.before(tick * base)
                 if stop:
                     status, reason = stop
                     break
-                t = tick * base
-                t_c = c_double(t)  # the step's start, for every FMU due
-                due = schedule[tick % period]
-                failed = None
-                for fmu in due:
-                    new = fmu.gather(bus)
-                    if new != fmu.last_inputs:
-                        fmu.in_values[:] = new
-                        if fmu.set_real(fmu.component, fmu.in_vr, fmu.n_in, fmu.in_values) > 1:
-                            failed = "fmi2SetReal"
-                            break
-                        fmu.last_inputs = new
-                    if fmu.do_step(fmu.component, t_c, fmu.step_size, 1) > 1:
-                        failed = "fmi2DoStep"
-                        break
-                if failed:
+                end = min(n_ticks, tick + chunk, (tick // report + 1) * report if progress else n_ticks)
+                tick, filled, why = exchange.run(tick, end, rows, filled, self.record_every)
+                if why == FULL or pacer:
+                    recorder.extend(rows[:filled])
+                    filled = 0
+                if why in (SET_FAILED, STEP_FAILED):
+                    call, name = "fmi2SetReal" if why == SET_FAILED else "fmi2DoStep", exchange.failed.name
                     status, reason = (
                         STATUS_ERROR,
-                        f"{fmu.name}: {failed} failed at t = {t:.4f} s: {logger.last(fmu.name)}",
+                        f"{name}: {call} failed at t = {tick * base:.4f} s: {logger.last(name)}",
                     )
                     break
-                for fmu in due:
-                    _read_outputs(fmu, bus)
-                tick += 1
                 if pacer and pacer.done(tick - 1):
                     limit = pacer.max_overruns
                     status, reason = (
@@ -475,16 +466,16 @@ class Master:
                         f"overrun {pacer.overruns}, past --max-overruns {limit}, at t = {tick * base:.4f} s",
                     )
                     break
-                stop = rule.after(bus, tick * base)
-                if stop:
-                    status, reason = stop
+                if why == STOPPED:
+                    status, reason = rule.after(exchange.values.tolist(), tick * base)
                     break
                 if progress and tick % report == 0:
                     progress(tick / n_ticks)
             if pacer and status == STATUS_COMPLETED:
                 pacer.wait(tick)  # the last tick's period ends at the stop time
-        if recorded != tick:
-            record([tick * base, *bus])
+        recorder.extend(rows[:filled])
+        if exchange.recorded != tick:
+            recorder.append([tick * base, *exchange.values.tolist()])
         return recorder.finish(status, tick * base, reason, time.perf_counter() - started)
 
 
@@ -500,11 +491,6 @@ _CALLBACKS.logger = fmi2CallbackLoggerTYPE(_log_message)
 _CALLBACKS.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
 _CALLBACKS.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
 addLoggerProxy(byref(_CALLBACKS))
-
-
-def _read_outputs(fmu, bus):
-    fmu.get_real(fmu.component, fmu.out_vr, fmu.n_out, fmu.out_values)
-    bus[fmu.out_start : fmu.out_stop] = fmu.out_values[:]  # [:] converts in C, 5x faster
 
 
 def _no_common_base(steps, gcd):

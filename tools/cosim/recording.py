@@ -78,6 +78,18 @@ class Recorder:
         if len(self.pending) >= self.block_rows:
             self.flush()
 
+    def extend(self, block: np.ndarray):
+        """Rows already in an array (the master's exchange records into one), after the rows appended
+        before; copied, as the caller fills its array again. A block of fewer rows than `block_rows` waits
+        with the appended rows (a paced run's few rows at a time, for write_some)."""
+        block = np.array(block, dtype=float)
+        if len(self.pending) + len(block) < self.block_rows:
+            self.pending.extend(block)
+            return
+        self.flush()
+        self._to_file(block)
+        self._observe(block)
+
     def flush(self):
         self._observe_written()
         if not self.pending:

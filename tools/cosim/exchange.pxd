@@ -1,0 +1,36 @@
+# C declarations of exchange.py, which setup.py compiles with Cython (pure-Python mode: the .py
+# file runs unchanged where it is not compiled).
+
+ctypedef int (*SetReal)(void*, const unsigned int*, size_t, const double*) noexcept nogil
+ctypedef int (*DoStep)(void*, double, double, int) noexcept nogil
+ctypedef int (*GetReal)(void*, const unsigned int*, size_t, double*) noexcept nogil
+
+
+cdef class Link:
+    cdef readonly object fmu
+    cdef Py_ssize_t n_in, n_out, out_start
+    cdef Py_ssize_t[:] sources
+    cdef double step_size
+    cdef bint fresh
+    cdef void* component
+    cdef unsigned int* in_vr
+    cdef unsigned int* out_vr
+    cdef double* in_values
+    cdef SetReal c_set_real
+    cdef DoStep c_do_step
+    cdef GetReal c_get_real
+    cpdef int set_and_step(self, double[:] bus, double t)
+    cpdef read(self, double[:] bus, object values)
+
+
+cdef class Exchange:
+    cdef readonly list links
+    cdef list schedule
+    cdef readonly object values
+    cdef double[:] bus
+    cdef double base
+    cdef Py_ssize_t period
+    cdef Py_ssize_t[:] stops
+    cdef bint finite
+    cdef readonly Py_ssize_t recorded
+    cdef readonly object failed

@@ -1,0 +1,158 @@
+"""The master's inner loop (tools.cosim.master): the base ticks' exchange through the FMI C interface.
+
+At each tick every FMU due gets its inputs from the bus (fmi2SetReal, skipped when they did not
+change), then steps (fmi2DoStep); only then are the outputs of all that stepped read back onto the
+bus (fmi2GetReal). The bus holds every Real output of every FMU, in the master's column order;
+a recorded tick's row is its time, then the bus, as it was before the tick.
+
+setup.py compiles this file with Cython (its C types are in exchange.pxd): the FMI calls then go
+straight to the FMUs' functions instead of through ctypes and libffi (about 3,000 instructions a
+call), and the bus and the rows are C doubles. Where it is not compiled (or with FWMAV_SOURCES=1) the
+same code runs as Python and calls the same functions through ctypes, in the same order, with the
+same values: the same flight to the bit (tests/test_compiled.py).
+"""
+
+import ctypes
+
+import cython
+import numpy as np
+
+REACHED, FULL, STOPPED, SET_FAILED, STEP_FAILED = range(5)  # why `Exchange.run` returned
+
+
+def _pointer(ctypes_object):
+    """The address of a ctypes object's memory (its buffer, or the function it points to)."""
+    return ctypes.cast(ctypes_object, ctypes.c_void_p).value or 0
+
+
+class Link:
+    """One FMU's end of the exchange: its FMI functions, value references and buffers (a master
+    _Fmu after prepare_exchange), where its inputs come from on the bus and where its outputs go."""
+
+    def __init__(self, fmu):
+        self.fmu = fmu  # holds the ctypes buffers the pointers below point into
+        self.n_in, self.n_out = len(fmu.inputs), len(fmu.outputs)
+        self.sources = np.array(fmu.inputs, dtype=np.intp)
+        self.out_start = fmu.out_start
+        self.step_size = fmu.step_size.value
+        self.fresh = True  # its inputs not yet set in this flight
+        if cython.compiled:
+            self.component = cython.cast(cython.p_void, cython.cast(cython.size_t, fmu.component.value or 0))
+            self.in_vr = cython.cast(cython.p_uint, cython.cast(cython.size_t, ctypes.addressof(fmu.in_vr)))
+            self.out_vr = cython.cast(cython.p_uint, cython.cast(cython.size_t, ctypes.addressof(fmu.out_vr)))
+            self.in_values = cython.cast(cython.p_double, cython.cast(cython.size_t, ctypes.addressof(fmu.in_values)))
+            self.c_set_real = cython.cast(SetReal, cython.cast(cython.size_t, _pointer(fmu.set_real)))  # noqa: F821
+            self.c_do_step = cython.cast(DoStep, cython.cast(cython.size_t, _pointer(fmu.do_step)))  # noqa: F821
+            self.c_get_real = cython.cast(GetReal, cython.cast(cython.size_t, _pointer(fmu.get_real)))  # noqa: F821
+        else:
+            self.in_values = fmu.in_values
+
+    # fmt: off
+    @cython.ccall
+    @cython.returns(cython.int)
+    @cython.locals(bus=cython.double[:], t=cython.double, j=cython.Py_ssize_t, x=cython.double, changed=cython.bint,
+        status=cython.int)
+    # fmt: on
+    def set_and_step(self, bus, t):
+        """fmi2SetReal of the inputs where they changed since the last set, then fmi2DoStep from t (s):
+        SET_FAILED, STEP_FAILED or REACHED."""
+        changed = self.fresh
+        for j in range(self.n_in):
+            x = bus[self.sources[j]]
+            if changed or x != self.in_values[j]:  # the value last set
+                changed = True
+                self.in_values[j] = x
+        if changed and self.n_in:
+            if cython.compiled:
+                with cython.nogil:  # as ctypes calls: an FMU may call back from a thread of its own
+                    status = self.c_set_real(self.component, self.in_vr, self.n_in, self.in_values)
+            else:
+                fmu = self.fmu
+                status = fmu.set_real(fmu.component, fmu.in_vr, fmu.n_in, fmu.in_values)
+            if status > 1:
+                return SET_FAILED
+        self.fresh = False
+        if cython.compiled:
+            with cython.nogil:
+                status = self.c_do_step(self.component, t, self.step_size, 1)
+        else:
+            fmu = self.fmu
+            status = fmu.do_step(fmu.component, ctypes.c_double(t), fmu.step_size, 1)
+        return STEP_FAILED if status > 1 else REACHED
+
+    @cython.ccall
+    @cython.locals(bus=cython.double[:], out=cython.p_double)
+    def read(self, bus, values):
+        """fmi2GetReal of the outputs, onto their place on the bus (values: the bus as a numpy array)."""
+        if self.n_out == 0:
+            return
+        if cython.compiled:
+            out = cython.address(bus[self.out_start])
+            with cython.nogil:
+                self.c_get_real(self.component, self.out_vr, self.n_out, out)
+        else:
+            fmu = self.fmu
+            fmu.get_real(fmu.component, fmu.out_vr, fmu.n_out, fmu.out_values)
+            values[self.out_start : self.out_start + self.n_out] = fmu.out_values
+
+
+class Exchange:
+    """The FMUs of one flight on one bus. `run` ticks, `values` is the bus (a numpy array)."""
+
+    def __init__(self, fmus, width: int, base: float, stops=(), finite: bool = False):
+        """fmus: the master's, prepared; width: the bus's length; base: the base step (s); stops: the bus
+        places of the stop signals (a nonzero one stops the run); finite: stop at a value that is not."""
+        self.links = [Link(fmu) for fmu in fmus]
+        self.period = int(np.lcm.reduce([fmu.decimation for fmu in fmus]))
+        self.schedule = [
+            [k for f, k in zip(fmus, self.links) if phase % f.decimation == 0] for phase in range(self.period)
+        ]
+        self.values = np.zeros(width)
+        self.bus = self.values
+        self.base = base
+        self.stops = np.array(stops, dtype=np.intp)
+        self.finite = finite
+        self.recorded = -1
+        self.failed = None
+        for link in self.links:
+            link.read(self.bus, self.values)
+
+    # fmt: off
+    @cython.locals(tick=cython.Py_ssize_t, end=cython.Py_ssize_t, filled=cython.Py_ssize_t, every=cython.Py_ssize_t,
+        rows=cython.double[:, :], due=list, link=Link, i=cython.Py_ssize_t, n=cython.Py_ssize_t, t=cython.double,
+        code=cython.int, bus=cython.double[:])
+    # fmt: on
+    def run(self, tick, end, rows, filled, every):
+        """Tick from `tick` until `end`, recording every `every`-th tick's row (time, then the bus) into
+        rows[filled], rows[filled + 1], ... Returns (tick, filled, why): REACHED at `end`; FULL before a
+        tick whose row has no room left; STOPPED after a tick that set a stop signal or, with `finite`,
+        made a value not finite; SET_FAILED or STEP_FAILED at the tick where an FMU's call failed (the
+        link in `failed`), the outputs of that tick not read."""
+        bus, n = self.bus, len(self.values)
+        while tick < end:
+            if tick % every == 0:
+                if filled == rows.shape[0]:
+                    return tick, filled, FULL
+                rows[filled, 0] = tick * self.base
+                for i in range(n):
+                    rows[filled, i + 1] = bus[i]
+                filled += 1
+                self.recorded = tick
+            t = tick * self.base
+            due = self.schedule[tick % self.period]
+            for link in due:
+                code = link.set_and_step(bus, t)
+                if code != REACHED:
+                    self.failed = link.fmu
+                    return tick, filled, code
+            for link in due:
+                link.read(bus, self.values)
+            tick += 1
+            if self.finite:
+                for i in range(n):
+                    if not (bus[i] - bus[i] == 0.0):  # NaN or infinite
+                        return tick, filled, STOPPED
+            for i in range(len(self.stops)):
+                if bus[self.stops[i]] != 0.0:
+                    return tick, filled, STOPPED
+        return tick, filled, REACHED
