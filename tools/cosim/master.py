@@ -13,7 +13,8 @@ plant -> mocap -> controller -> actuation -> plant one base tick per link, on to
 mocap's own frame latency.
 
 Per step each FMU costs at most one fmi2SetReal (skipped when its inputs did not change),
-one fmi2DoStep and one fmi2GetReal, through ctypes arrays built once.
+one fmi2DoStep and one fmi2GetReal, on buffers built once. tools.cosim.exchange makes them, compiled
+(setup.py): the ticks run in C between two looks of this loop at a stop request, progress or the pacer.
 """
 
 import math
