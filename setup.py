@@ -16,7 +16,7 @@ MASTER = "exchange"  # tools/cosim/exchange.py: the master's inner loop, its FMI
 # does not have (package-dir in pyproject.toml): a copy there
 INCLUDE = Path("build/include")
 (INCLUDE / "fwmav/tools/cosim").mkdir(parents=True, exist_ok=True)
-shutil.copyfile(f"tools/cosim/{MASTER}.pxd", INCLUDE / f"fwmav/tools/cosim/{MASTER}.pxd")
+shutil.copy2(f"tools/cosim/{MASTER}.pxd", INCLUDE / f"fwmav/tools/cosim/{MASTER}.pxd")  # its time: no rebuild
 
 setup(
     ext_modules=cythonize(

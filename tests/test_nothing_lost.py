@@ -211,3 +211,30 @@ def test_ctrl_c_while_the_command_line_loads_ends_it_in_one_line(tmp_path, delay
     _, stderr = command.communicate(timeout=60)
     assert command.returncode == 130 and "Traceback" not in stderr, stderr
     assert "fwmav: interrupted (Ctrl-C)" in stderr
+
+
+@pytest.mark.parametrize("at", [0.3, 0.7])
+def test_a_flight_an_exception_cuts_short_keeps_every_row_recorded(build_dir, tmp_path, at):
+    """A second Ctrl-C raises KeyboardInterrupt within a step; `fwmav run` then keeps what the
+    recorder has (Recorder.abort). Here from the progress callback, at a known tick: the rows up to it
+    are all in result.csv, and the progress came once per hundredth."""
+    from fwmav.tools.cosim.master import Master
+    from fwmav.tools.cosim.recording import Recorder
+    from fwmav.tools.ssp.structure import open_system
+
+    calls = []
+
+    def progress(fraction):
+        calls.append(fraction)
+        if fraction >= at - 1e-9:
+            raise KeyboardInterrupt
+
+    recorder = Recorder(tmp_path / "result.csv")
+    master = Master(open_system(build_dir / "ssp" / "robobee-hover.ssp", tmp_path), tmp_path)
+    with pytest.raises(KeyboardInterrupt):
+        master.run(2.5, recorder, progress=progress)
+    result = recorder.abort("interrupted", "stopped")
+    ticks = round(at * 5000)  # 2.5 s of 0.5-ms ticks; the rows of ticks 0 .. ticks - 1
+    assert result.rows == ticks and result.end_time == pytest.approx((ticks - 1) * 0.0005)
+    assert len(np.loadtxt(tmp_path / "result.csv", delimiter=",", skiprows=1)) == ticks
+    assert calls == pytest.approx([k / 100 for k in range(1, round(100 * at) + 1)])

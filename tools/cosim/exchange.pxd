@@ -19,15 +19,18 @@ cdef class Link:
     cdef SetReal c_set_real
     cdef DoStep c_do_step
     cdef GetReal c_get_real
-    cpdef int set_and_step(self, double[:] bus, double t)
-    cpdef read(self, double[:] bus, object values)
+    cpdef int set_and_step(self, double[::1] bus, double t)
+    cpdef read(self, double[::1] bus)
 
 
 cdef class Exchange:
-    cdef readonly list links
+    cdef list links
     cdef list schedule
     cdef readonly object values
-    cdef double[:] bus
+    cdef double[::1] bus
+    cdef readonly object rows
+    cdef double[:, ::1] table
+    cdef readonly Py_ssize_t filled
     cdef double base
     cdef Py_ssize_t period
     cdef Py_ssize_t[:] stops

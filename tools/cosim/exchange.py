@@ -13,6 +13,7 @@ same values: the same flight to the bit (tests/test_compiled.py).
 """
 
 import ctypes
+import math
 
 import cython
 import numpy as np
@@ -20,9 +21,9 @@ import numpy as np
 REACHED, FULL, STOPPED, SET_FAILED, STEP_FAILED = range(5)  # why `Exchange.run` returned
 
 
-def _pointer(ctypes_object):
-    """The address of a ctypes object's memory (its buffer, or the function it points to)."""
-    return ctypes.cast(ctypes_object, ctypes.c_void_p).value or 0
+def _pointer(function):
+    """The address of the C function a ctypes function object calls."""
+    return ctypes.cast(function, ctypes.c_void_p).value
 
 
 class Link:
@@ -36,8 +37,8 @@ class Link:
         self.out_start = fmu.out_start
         self.step_size = fmu.step_size.value
         self.fresh = True  # its inputs not yet set in this flight
-        if cython.compiled:
-            self.component = cython.cast(cython.p_void, cython.cast(cython.size_t, fmu.component.value or 0))
+        if cython.compiled:  # C pointers; the interpreted branch calls through ctypes (fmu.n_in, fmu.out_values, ...)
+            self.component = cython.cast(cython.p_void, cython.cast(cython.size_t, fmu.component.value))
             self.in_vr = cython.cast(cython.p_uint, cython.cast(cython.size_t, ctypes.addressof(fmu.in_vr)))
             self.out_vr = cython.cast(cython.p_uint, cython.cast(cython.size_t, ctypes.addressof(fmu.out_vr)))
             self.in_values = cython.cast(cython.p_double, cython.cast(cython.size_t, ctypes.addressof(fmu.in_values)))
@@ -50,7 +51,7 @@ class Link:
     # fmt: off
     @cython.ccall
     @cython.returns(cython.int)
-    @cython.locals(bus=cython.double[:], t=cython.double, j=cython.Py_ssize_t, x=cython.double, changed=cython.bint,
+    @cython.locals(bus=cython.double[::1], t=cython.double, j=cython.Py_ssize_t, x=cython.double, changed=cython.bint,
         status=cython.int)
     # fmt: on
     def set_and_step(self, bus, t):
@@ -81,9 +82,9 @@ class Link:
         return STEP_FAILED if status > 1 else REACHED
 
     @cython.ccall
-    @cython.locals(bus=cython.double[:], out=cython.p_double)
-    def read(self, bus, values):
-        """fmi2GetReal of the outputs, onto their place on the bus (values: the bus as a numpy array)."""
+    @cython.locals(bus=cython.double[::1], out=cython.p_double)
+    def read(self, bus):
+        """fmi2GetReal of the outputs, onto their place on the bus."""
         if self.n_out == 0:
             return
         if cython.compiled:
@@ -93,66 +94,77 @@ class Link:
         else:
             fmu = self.fmu
             fmu.get_real(fmu.component, fmu.out_vr, fmu.n_out, fmu.out_values)
-            values[self.out_start : self.out_start + self.n_out] = fmu.out_values
+            bus[self.out_start : self.out_start + self.n_out] = fmu.out_values
 
 
 class Exchange:
-    """The FMUs of one flight on one bus. `run` ticks, `values` is the bus (a numpy array)."""
+    """The FMUs of one flight on one bus: `run` ticks, `values` is the bus (a numpy array), and the
+    recorded rows wait in `rows` until `take` hands them over."""
 
-    def __init__(self, fmus, width: int, base: float, stops=(), finite: bool = False):
-        """fmus: the master's, prepared; width: the bus's length; base: the base step (s); stops: the bus
-        places of the stop signals (a nonzero one stops the run); finite: stop at a value that is not."""
+    def __init__(self, fmus, width: int, base: float, block_rows: int, stops=(), finite: bool = False):
+        """fmus: the master's, prepared; width: the bus's length; base: the base step (s); block_rows: the
+        rows `rows` holds; stops: the bus places of the stop signals (a nonzero one stops the run);
+        finite: stop at a value that is not. The conditions are StopRule.after's (tools.cosim.recording),
+        which says why."""
         self.links = [Link(fmu) for fmu in fmus]
-        self.period = int(np.lcm.reduce([fmu.decimation for fmu in fmus]))
+        self.period = math.lcm(*(fmu.decimation for fmu in fmus))
         self.schedule = [
-            [k for f, k in zip(fmus, self.links) if phase % f.decimation == 0] for phase in range(self.period)
+            [link for fmu, link in zip(fmus, self.links) if phase % fmu.decimation == 0] for phase in range(self.period)
         ]
         self.values = np.zeros(width)
         self.bus = self.values
+        self.rows = np.empty((block_rows, 1 + width))
+        self.table = self.rows
+        self.filled = 0
         self.base = base
         self.stops = np.array(stops, dtype=np.intp)
         self.finite = finite
         self.recorded = -1
         self.failed = None
         for link in self.links:
-            link.read(self.bus, self.values)
+            link.read(self.bus)
+
+    def take(self) -> np.ndarray:
+        """The rows recorded since the last take (a view of `rows`, which the next ticks fill again)."""
+        block = self.rows[: self.filled]
+        self.filled = 0
+        return block
 
     # fmt: off
-    @cython.locals(tick=cython.Py_ssize_t, end=cython.Py_ssize_t, filled=cython.Py_ssize_t, every=cython.Py_ssize_t,
-        rows=cython.double[:, :], due=list, link=Link, i=cython.Py_ssize_t, n=cython.Py_ssize_t, t=cython.double,
-        code=cython.int, bus=cython.double[:])
+    @cython.locals(tick=cython.Py_ssize_t, end=cython.Py_ssize_t, every=cython.Py_ssize_t, due=list, link=Link,
+        i=cython.Py_ssize_t, n=cython.Py_ssize_t, t=cython.double, code=cython.int)
     # fmt: on
-    def run(self, tick, end, rows, filled, every):
-        """Tick from `tick` until `end`, recording every `every`-th tick's row (time, then the bus) into
-        rows[filled], rows[filled + 1], ... Returns (tick, filled, why): REACHED at `end`; FULL before a
-        tick whose row has no room left; STOPPED after a tick that set a stop signal or, with `finite`,
-        made a value not finite; SET_FAILED or STEP_FAILED at the tick where an FMU's call failed (the
-        link in `failed`), the outputs of that tick not read."""
-        bus, n = self.bus, len(self.values)
+    def run(self, tick, end, every):
+        """Tick from `tick` until `end`, recording every `every`-th tick's row (time, then the bus as it
+        was before the tick) into `rows`. Returns (tick, why): REACHED at `end`; FULL before a tick whose
+        row has no room left; STOPPED after a tick that set a stop signal or, with `finite`, made a value
+        NaN or infinite; SET_FAILED or STEP_FAILED at the tick where an FMU's call failed (its _Fmu in
+        `failed`), the outputs of that tick not read."""
+        n = len(self.values)
         while tick < end:
             if tick % every == 0:
-                if filled == rows.shape[0]:
-                    return tick, filled, FULL
-                rows[filled, 0] = tick * self.base
+                if self.filled == self.table.shape[0]:
+                    return tick, FULL
+                self.table[self.filled, 0] = tick * self.base
                 for i in range(n):
-                    rows[filled, i + 1] = bus[i]
-                filled += 1
+                    self.table[self.filled, i + 1] = self.bus[i]
+                self.filled += 1
                 self.recorded = tick
             t = tick * self.base
             due = self.schedule[tick % self.period]
             for link in due:
-                code = link.set_and_step(bus, t)
+                code = link.set_and_step(self.bus, t)
                 if code != REACHED:
                     self.failed = link.fmu
-                    return tick, filled, code
+                    return tick, code
             for link in due:
-                link.read(bus, self.values)
+                link.read(self.bus)
             tick += 1
             if self.finite:
                 for i in range(n):
-                    if not (bus[i] - bus[i] == 0.0):  # NaN or infinite
-                        return tick, filled, STOPPED
+                    if not abs(self.bus[i]) <= 1.7976931348623157e308:  # NaN or infinite: past the largest double
+                        return tick, STOPPED
             for i in range(len(self.stops)):
-                if bus[self.stops[i]] != 0.0:
-                    return tick, filled, STOPPED
-        return tick, filled, REACHED
+                if self.bus[self.stops[i]] != 0.0:
+                    return tick, STOPPED
+        return tick, REACHED

@@ -26,7 +26,6 @@ from ctypes import byref, c_double, c_size_t, c_uint, c_void_p
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 from fmpy import calloc, free, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
@@ -40,16 +39,8 @@ from fmpy.fmi2 import (
 from fmpy.logging import addLoggerProxy
 
 from fwmav.components.parameters import FMI_INTEGER_MAX, FMI_INTEGER_MIN
-from fwmav.tools.cosim.exchange import FULL, SET_FAILED, STEP_FAILED, STOPPED, Exchange
-from fwmav.tools.cosim.recording import (
-    BLOCK_ROWS,
-    STATUS_COMPLETED,
-    STATUS_ERROR,
-    STATUS_OVERRUN,
-    Recorder,
-    Result,
-    StopRule,
-)
+from fwmav.tools.cosim.exchange import FULL, REACHED, SET_FAILED, STEP_FAILED, STOPPED, Exchange
+from fwmav.tools.cosim.recording import STATUS_COMPLETED, STATUS_ERROR, STATUS_OVERRUN, Recorder, Result, StopRule
 from fwmav.tools.ssp import IDENTIFIER, SspError
 from fwmav.tools.ssp.archive import extract_fmu
 from fwmav.tools.ssp.structure import SystemSpec
@@ -65,7 +56,7 @@ class MasterError(Exception):
 
 
 PACED_ROWS = 8  # rows of result.csv a paced run writes at a time, in a tick's idle time
-CHUNK_TICKS = 1000  # base ticks the exchange runs between two looks at a stop request (Ctrl-C)
+CHUNK_TICKS = 200  # base ticks the exchange runs between two looks at a stop request (Ctrl-C): 4 ms here
 
 
 @dataclass(frozen=True)
@@ -210,8 +201,9 @@ class _Fmu:
         finally:
             # pythonfmu puts the FMU's resources first on this process's path. Ours hold a copy of fwmav, which
             # a process spawned from this one (a campaign's worker) would import, interpreted, instead of this one
-            for entry, count in (Counter(sys.path) - Counter(path)).items():
-                for _ in range(count if (Path(entry) / "fwmav").is_dir() else 0):
+            added = Counter(sys.path) - Counter(path)
+            for entry in [entry for entry in added if (Path(entry) / "fwmav").is_dir()]:
+                for _ in range(added[entry]):
                     sys.path.remove(entry)
         self.instantiated, self.initialized = True, False
 
@@ -382,7 +374,6 @@ class Master:
             for v in fmu.outputs:
                 bus_index[(fmu.name, v.name)] = len(columns)
                 columns.append(f"{fmu.name}.{v.name}")
-            fmu.out_stop = len(columns)
         sources = {name: [] for name in by_name}
         inputs = {name: [] for name in by_name}
         for a, x, b, y in self.system.connections:
@@ -430,51 +421,51 @@ class Master:
                 raise MasterError(logger.errors(fmu.name)[0])
 
     def _loop(self, n_ticks, recorder, progress, stop_request, pacer):
-        fmus, bus_index, logger = self.fmus, self.bus_index, self.logger
+        bus_index, logger = self.bus_index, self.logger
         base = self.base_ns / NANOSECONDS
         columns = [f"{c}.{v}" for c, v in bus_index]
         rule = StopRule(columns, self.stop_signals, stop_request, finite=self.check_finite)
-        exchange = Exchange(fmus, len(columns), base, rule.stops, self.check_finite)
-        rows = np.empty((BLOCK_ROWS, 1 + len(columns)))  # the exchange records into it, the recorder takes it whole
-        filled, status, reason, tick = 0, STATUS_COMPLETED, "reached the stop time", 0
+        exchange = Exchange(self.fmus, len(columns), base, recorder.block_rows, rule.stops, self.check_finite)
+        status, reason, tick = STATUS_COMPLETED, "reached the stop time", 0
         started = time.perf_counter()
         report = max(1, n_ticks // 100)
         chunk = 1 if pacer else CHUNK_TICKS
-        with pacer.running(lambda: recorder.write_some(PACED_ROWS)) if pacer else nullcontext():
-            while tick < n_ticks:
-                if pacer:
-                    pacer.wait(tick)
-                stop = rule.before(tick * base)
-                if stop:
-                    status, reason = stop
-                    break
-                end = min(n_ticks, tick + chunk, (tick // report + 1) * report if progress else n_ticks)
-                tick, filled, why = exchange.run(tick, end, rows, filled, self.record_every)
-                if why == FULL or pacer:
-                    recorder.extend(rows[:filled])
-                    filled = 0
-                if why in (SET_FAILED, STEP_FAILED):
-                    call, name = "fmi2SetReal" if why == SET_FAILED else "fmi2DoStep", exchange.failed.name
-                    status, reason = (
-                        STATUS_ERROR,
-                        f"{name}: {call} failed at t = {tick * base:.4f} s: {logger.last(name)}",
-                    )
-                    break
-                if pacer and pacer.done(tick - 1):
-                    limit = pacer.max_overruns
-                    status, reason = (
-                        STATUS_OVERRUN,
-                        f"overrun {pacer.overruns}, past --max-overruns {limit}, at t = {tick * base:.4f} s",
-                    )
-                    break
-                if why == STOPPED:
-                    status, reason = rule.after(exchange.values.tolist(), tick * base)
-                    break
-                if progress and tick % report == 0:
-                    progress(tick / n_ticks)
-            if pacer and status == STATUS_COMPLETED:
-                pacer.wait(tick)  # the last tick's period ends at the stop time
-        recorder.extend(rows[:filled])
+        try:
+            with pacer.running(lambda: recorder.write_some(PACED_ROWS)) if pacer else nullcontext():
+                while tick < n_ticks:
+                    if pacer:
+                        pacer.wait(tick)
+                    stop = rule.before(tick * base)
+                    if stop:
+                        status, reason = stop
+                        break
+                    end = min(n_ticks, tick + chunk, (tick // report + 1) * report if progress else n_ticks)
+                    tick, why = exchange.run(tick, end, self.record_every)
+                    if why == FULL or pacer:  # paced: every row at once, for the idle time's writing
+                        recorder.extend(exchange.take())
+                    if why in (SET_FAILED, STEP_FAILED):
+                        call, name = "fmi2SetReal" if why == SET_FAILED else "fmi2DoStep", exchange.failed.name
+                        status, reason = (
+                            STATUS_ERROR,
+                            f"{name}: {call} failed at t = {tick * base:.4f} s: {logger.last(name)}",
+                        )
+                        break
+                    if pacer and pacer.done(tick - 1):
+                        limit = pacer.max_overruns
+                        status, reason = (
+                            STATUS_OVERRUN,
+                            f"overrun {pacer.overruns}, past --max-overruns {limit}, at t = {tick * base:.4f} s",
+                        )
+                        break
+                    if why == STOPPED:  # the exchange checks StopRule.after's conditions; the rule says why
+                        status, reason = rule.after(exchange.values.tolist(), tick * base)
+                        break
+                    if progress and why == REACHED and tick % report == 0:
+                        progress(tick / n_ticks)
+                if pacer and status == STATUS_COMPLETED:
+                    pacer.wait(tick)  # the last tick's period ends at the stop time
+        finally:  # also when an exception leaves the flight (a second Ctrl-C): Recorder.abort writes them
+            recorder.extend(exchange.take())
         if exchange.recorded != tick:
             recorder.append([tick * base, *exchange.values.tolist()])
         return recorder.finish(status, tick * base, reason, time.perf_counter() - started)

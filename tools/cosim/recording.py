@@ -80,8 +80,9 @@ class Recorder:
 
     def extend(self, block: np.ndarray):
         """Rows already in an array (the master's exchange records into one), after the rows appended
-        before; copied, as the caller fills its array again. A block of fewer rows than `block_rows` waits
-        with the appended rows (a paced run's few rows at a time, for write_some)."""
+        before; copied, as the caller fills its array again. They wait with the pending rows (a paced run
+        hands over one at a time, for write_some) until `block_rows` would be pending; then the pending
+        rows and the block are written."""
         block = np.array(block, dtype=float)
         if len(self.pending) + len(block) < self.block_rows:
             self.pending.extend(block)
