@@ -132,7 +132,8 @@ class Exchange:
 
     # fmt: off
     @cython.locals(tick=cython.Py_ssize_t, end=cython.Py_ssize_t, every=cython.Py_ssize_t, due=list, link=Link,
-        i=cython.Py_ssize_t, n=cython.Py_ssize_t, t=cython.double, code=cython.int)
+        i=cython.Py_ssize_t, n=cython.Py_ssize_t, t=cython.double, code=cython.int, bus=cython.double[::1],
+        table=cython.double[:, ::1], row=cython.Py_ssize_t)
     # fmt: on
     def run(self, tick, end, every):
         """Tick from `tick` until `end`, recording every `every`-th tick's row (time, then the bus as it
@@ -140,31 +141,32 @@ class Exchange:
         row has no room left; STOPPED after a tick that set a stop signal or, with `finite`, made a value
         NaN or infinite; SET_FAILED or STEP_FAILED at the tick where an FMU's call failed (its _Fmu in
         `failed`), the outputs of that tick not read."""
-        n = len(self.values)
+        bus, table, n = self.bus, self.table, len(self.values)
         while tick < end:
             if tick % every == 0:
-                if self.filled == self.table.shape[0]:
+                row = self.filled
+                if row == table.shape[0]:
                     return tick, FULL
-                self.table[self.filled, 0] = tick * self.base
+                table[row, 0] = tick * self.base
                 for i in range(n):
-                    self.table[self.filled, i + 1] = self.bus[i]
-                self.filled += 1
+                    table[row, i + 1] = bus[i]
+                self.filled = row + 1
                 self.recorded = tick
             t = tick * self.base
             due = self.schedule[tick % self.period]
             for link in due:
-                code = link.set_and_step(self.bus, t)
+                code = link.set_and_step(bus, t)
                 if code != REACHED:
                     self.failed = link.fmu
                     return tick, code
             for link in due:
-                link.read(self.bus)
+                link.read(bus)
             tick += 1
             if self.finite:
                 for i in range(n):
-                    if not abs(self.bus[i]) <= 1.7976931348623157e308:  # NaN or infinite: past the largest double
+                    if not abs(bus[i]) <= 1.7976931348623157e308:  # NaN or infinite: past the largest double
                         return tick, STOPPED
             for i in range(len(self.stops)):
-                if self.bus[self.stops[i]] != 0.0:
+                if bus[self.stops[i]] != 0.0:
                     return tick, STOPPED
         return tick, REACHED
