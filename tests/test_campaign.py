@@ -256,6 +256,60 @@ def test_a_scheduler_without_workers_is_named_before_anything_is_written(tmp_pat
         log.close()
 
 
+BROKEN_AT_START = """
+import importlib.abc, os, sys, time
+
+
+class BrokenAtFwmav(importlib.abc.MetaPathFinder):
+    "A worker that dies or hangs as its first task imports fwmav's campaign worker (a broken install)."
+
+    def find_spec(self, name, path=None, target=None):
+        if name == "fwmav.tools.campaign.worker":
+            os._exit(1) if "{how}" == "dies" else time.sleep(600)
+
+
+sys.meta_path.insert(0, BrokenAtFwmav())
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "how, message",
+    [
+        ("dies", "no worker could hold the archive: KilledWorker"),  # the nanny restarts it, it dies again
+        ("hangs", "no worker held the archive within 5 s (--timeout)"),
+    ],
+)
+def test_a_cluster_whose_workers_break_as_they_start_ends_the_campaign_with_an_error(
+    tmp_path, build_dir, capsys, how, message
+):
+    """Within --timeout or Dask's allowed failures, with a message; before, a KilledWorker ended it with
+    "Can not use replicate to delete data", and a worker that hangs kept it waiting for ever."""
+    (tmp_path / "broken_at_start.py").write_text(BROKEN_AT_START.replace("{how}", how))
+    log = open(tmp_path / "dask.log", "w")
+    processes = [dask_process("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                              "--scheduler-file", str(tmp_path / "s.json"), log=log)]  # fmt: skip
+    try:
+        deadline = time.monotonic() + 60
+        while not (tmp_path / "s.json").exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        processes.append(dask_process("worker", "--scheduler-file", str(tmp_path / "s.json"), "--nthreads", "1",
+                                      "--preload", str(tmp_path / "broken_at_start.py"), log=log))  # fmt: skip
+        address = json.loads((tmp_path / "s.json").read_text())["address"]
+        args = ["campaign", str(write_spec(tmp_path)), "--out", str(tmp_path / "out"), "--build", str(build_dir)]
+        started = time.monotonic()
+        assert main([*args, "--scheduler", address, "--timeout", "5"]) == 1
+        assert time.monotonic() - started < 120
+        assert message in capsys.readouterr().err
+        summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+        assert summary["status"] == "error" and message in summary["reason"] and summary["flown_now"] == 0
+    finally:
+        for process in processes[::-1]:
+            os.killpg(process.pid, signal.SIGKILL)  # a hanging worker would not end on SIGTERM
+            process.wait(timeout=60)
+        log.close()
+
+
 def test_a_corrupt_fmu_in_the_archive_is_refused_before_any_worker_starts(tmp_path, build_dir, capsys):
     archive = tmp_path / "bad.ssp"
     with zipfile.ZipFile(build_dir / "ssp" / "robobee-hover.ssp") as good, zipfile.ZipFile(archive, "w") as bad:

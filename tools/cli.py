@@ -248,7 +248,12 @@ def main(argv: list[str] | None = None) -> int:
     camp.add_argument("--out", help="result folder (default results/<spec name>/); run again to complete it")
     camp.add_argument("--workers", type=int, help="local worker processes (default one per core)")
     camp.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="fly on this existing Dask cluster")
-    camp.add_argument("--timeout", type=float, default=10.0, help="s to wait for --scheduler to answer (default 10)")
+    camp.add_argument(
+        "--timeout",
+        type=float,
+        default=10.0,
+        help="s to wait for --scheduler to answer, and for a worker to hold the archive (default 10)",
+    )
     camp.add_argument(
         "--keep", choices=("none", "failed", "all"), default="failed", help="runs that keep result.csv (default failed)"
     )

@@ -236,7 +236,7 @@ def _fly_campaign(spec, archive, digest, system, stop, runs, store, out, workers
                 if client is not None:
                     head["workers"] = len(client.scheduler_info()["workers"])
                     flown, stopped = _fly_runs(
-                        client, archive, digest, stop, todo, keep, store, out, request, len(runs)
+                        client, archive, digest, stop, todo, keep, store, out, request, len(runs), timeout
                     )
                 status, reason = stopped or (STATUS_COMPLETED, "")
         except Exception:
@@ -276,9 +276,10 @@ def exit_code(summary: dict) -> int:
     return 0 if summary["status"] == STATUS_COMPLETED else 1
 
 
-def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, total):
-    """Submit every run, record each as it finishes; return (runs recorded, None or (status, reason))."""
-    from distributed import as_completed, wait
+def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, total, timeout):
+    """Submit every run, record each as it finishes; return (runs recorded, None or (status, reason)).
+    timeout: s for a worker to hold the archive."""
+    from distributed import as_completed
     from distributed.scheduler import KilledWorker
 
     token = uuid.uuid4().hex[:8]
@@ -286,7 +287,19 @@ def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, to
     progress = Progress(total, total - len(todo))
     try:
         data = client.submit(held, archive.read_bytes(), key=f"fwmav-{token}-archive", pure=False)
-        wait(data)
+        deadline = time.monotonic() + timeout
+        while not data.done():  # polled, not wait(): a Ctrl-C stops it, and workers that all die as they
+            if request.signal is not None:  # take the archive (the scheduler restarting them) end it
+                return flown, None
+            if time.monotonic() > deadline:
+                raise CampaignError(
+                    f"no worker held the archive within {timeout:g} s (--timeout): do they die at start?"
+                )
+            time.sleep(0.05)
+        if data.status != "finished":
+            raise CampaignError(
+                f"no worker could hold the archive: {type(data.exception()).__name__}: {data.exception()}"
+            )
         client.replicate([data])  # on every worker, so that no worker is preferred for holding it
         for run in todo:
             future = client.submit(fly, data, digest, stop, run, keep, key=f"fwmav-{token}-{run.id}", pure=False)
