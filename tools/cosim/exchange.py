@@ -98,8 +98,8 @@ class Link:
 
 
 class Exchange:
-    """The FMUs of one flight on one bus: `run` ticks, `values` is the bus (a numpy array), and the
-    recorded rows wait in `rows` until `take` hands them over."""
+    """The FMUs of one flight on one bus: `run` ticks, `values` is the bus (a numpy array, or a list
+    where interpreted), and the recorded rows wait in `rows` until `take` hands them over."""
 
     def __init__(self, fmus, width: int, base: float, block_rows: int, stops=(), finite: bool = False):
         """fmus: the master's, prepared; width: the bus's length; base: the base step (s); block_rows: the
@@ -111,7 +111,7 @@ class Exchange:
         self.schedule = [
             [link for fmu, link in zip(fmus, self.links) if phase % fmu.decimation == 0] for phase in range(self.period)
         ]
-        self.values = np.zeros(width)
+        self.values = np.zeros(width) if cython.compiled else [0.0] * width  # interpreted, a list reads faster
         self.bus = self.values
         self.rows = np.empty((block_rows, 1 + width))
         self.table = self.rows
@@ -123,6 +123,10 @@ class Exchange:
         self.failed = None
         for link in self.links:
             link.read(self.bus)
+
+    def published(self) -> list:
+        """The bus, as a list of floats."""
+        return np.asarray(self.values).tolist()
 
     def take(self) -> np.ndarray:
         """The rows recorded since the last take (a view of `rows`, which the next ticks fill again)."""
@@ -148,8 +152,7 @@ class Exchange:
                 if row == table.shape[0]:
                     return tick, FULL
                 table[row, 0] = tick * self.base
-                for i in range(n):
-                    table[row, i + 1] = bus[i]
+                table[row, 1:] = bus
                 self.filled = row + 1
                 self.recorded = tick
             t = tick * self.base

@@ -458,7 +458,7 @@ class Master:
                         )
                         break
                     if why == STOPPED:  # the exchange checks StopRule.after's conditions; the rule says why
-                        status, reason = rule.after(exchange.values.tolist(), tick * base)
+                        status, reason = rule.after(exchange.published(), tick * base)
                         break
                     if progress and why == REACHED and tick % report == 0:
                         progress(tick / n_ticks)
@@ -467,7 +467,7 @@ class Master:
         finally:  # also when an exception leaves the flight (a second Ctrl-C): Recorder.abort writes them
             recorder.extend(exchange.take())
         if exchange.recorded != tick:
-            recorder.append([tick * base, *exchange.values.tolist()])
+            recorder.append([tick * base, *exchange.published()])
         return recorder.finish(status, tick * base, reason, time.perf_counter() - started)
 
 
