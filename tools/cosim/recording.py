@@ -8,6 +8,7 @@ memory for the figures, every row up to `keep_rows`, then every second row, ever
 so memory stays bounded for any stop time.
 """
 
+import io
 import json
 import os
 from dataclasses import dataclass
@@ -120,8 +121,12 @@ class Recorder:
             self._observe(block)
 
     def _to_file(self, block):
+        """The block's rows appended to result.csv in one write: savetxt writes a line at a time, and its
+        file's buffer went out every 8 KiB, so a kill while it formatted left half a block, half a line."""
         if self.file is not None:
-            np.savetxt(self.file, block, delimiter=",", fmt=CSV_FORMAT)
+            text = io.StringIO()
+            np.savetxt(text, block, delimiter=",", fmt=CSV_FORMAT)
+            self.file.write(text.getvalue())
             self.file.flush()
 
     def _observe(self, block):
