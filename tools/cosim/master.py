@@ -248,8 +248,9 @@ class _Fmu:
         self.in_values = (c_double * n_in)()
         self.out_vr = (c_uint * n_out)(*[v.valueReference for v in self.outputs])
         self.out_values = (c_double * n_out)()
-        # The three per-step calls, as fresh function pointers without argtypes, given ctypes values of
-        # the C types built once: fmpy's argtypes check costs 0.7 us a call (docs/speed.md).
+        # The three per-step functions: the compiled exchange calls them through their C addresses, the
+        # interpreted one through these fresh ctypes pointers without argtypes, given ctypes values of the C
+        # types built once (fmpy's argtypes check costs 0.7 us a call: docs/speed.md).
         dll = self.slave.dll
         self.do_step, self.set_real, self.get_real = (dll[f"fmi2{call}"] for call in ("DoStep", "SetReal", "GetReal"))
         self.component = c_void_p(self.slave.component)
