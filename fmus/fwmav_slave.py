@@ -91,6 +91,18 @@ def _release_pythonfmu_interpreter_state(resources, model_identifier):
         dlclose(handle._handle)  # give back the reference RTLD_NOLOAD took
 
 
+def _leave_the_path(resources):
+    """Take this FMU's resources off the host's sys.path, where pythonfmu 0.7.0 put them first to import
+    the wrapper. Everything is imported by now, and they hold a copy of fwmav: a process the host spawns
+    later (a campaign's Dask worker) would import that copy, interpreted and of this build, instead of
+    the fwmav installed there. Not while `pythonfmu build` instantiates the class: it puts the folder on the
+    path itself, and takes it off after."""
+    if not resources or not (Path(resources).parent / "modelDescription.xml").is_file():  # not an FMU's
+        return
+    while resources in sys.path:
+        sys.path.remove(resources)
+
+
 class Fmi2Slave(PythonFmuSlave):
     """Base of the wrappers: a wrapper names its registry entry (`component = "plant"`), and its
     variables, its model and its rate all come from that entry (components/registry.py)."""
@@ -109,6 +121,7 @@ class Fmi2Slave(PythonFmuSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         _release_pythonfmu_interpreter_state(self.resources, self.modelName)
+        _leave_the_path(self.resources)
         self.values = []
         self.real_vrs, self.integer_vrs = set(), set()
         self.refusal = None

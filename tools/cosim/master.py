@@ -18,9 +18,7 @@ one fmi2DoStep and one fmi2GetReal, on buffers built once. tools.cosim.exchange 
 """
 
 import math
-import sys
 import time
-from collections import Counter
 from contextlib import nullcontext
 from ctypes import byref, c_double, c_size_t, c_uint, c_void_p
 from dataclasses import dataclass
@@ -190,7 +188,6 @@ class _Fmu:
             raise MasterError(
                 f"component {spec.name}: {spec.fmu_label or spec.fmu}: cannot be loaded ({error})"
             ) from None
-        path = list(sys.path)
         try:
             self.slave.instantiate(callbacks=logger.callbacks, loggingOn=True)  # else pythonfmu drops the messages
         except Exception as error:
@@ -198,13 +195,6 @@ class _Fmu:
                 f"component {spec.name}: {spec.fmu_label or spec.fmu}: cannot be instantiated "
                 f"({error}: {logger.last(spec.name)})"
             ) from None
-        finally:
-            # pythonfmu puts the FMU's resources first on this process's path. Ours hold a copy of fwmav, which
-            # a process spawned from this one (a campaign's worker) would import, interpreted, instead of this one
-            added = Counter(sys.path) - Counter(path)
-            for entry in [entry for entry in added if (Path(entry) / "fwmav").is_dir()]:
-                for _ in range(added[entry]):
-                    sys.path.remove(entry)
         self.instantiated, self.initialized = True, False
 
     def variable(self, name, where):
