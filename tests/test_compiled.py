@@ -57,14 +57,14 @@ def test_every_module_the_models_run_is_compiled():
     )
 
 
-def flight(kind, scenario, overrides):
-    environment = {**os.environ, "FWMAV_SOURCES": "1" if kind == "source" else "0"}
+def flight(kind, script, *args):
+    """What `script` prints, run in another process with the compiled modules or ("source") their .py files."""
     done = subprocess.run(
-        [sys.executable, "-c", FLIGHT, kind, scenario, repr(overrides)],
+        [sys.executable, "-c", script, kind, *map(str, args)],
         capture_output=True,
         text=True,
         check=False,
-        env=environment,
+        env={**os.environ, "FWMAV_SOURCES": "1" if kind == "source" else "0"},
     )
     assert done.returncode == 0, done.stderr
     return done.stdout.strip()
@@ -75,8 +75,8 @@ def flight(kind, scenario, overrides):
     [("robobee-hover", {}), ("robobee-hover", AS_BUILT), ("beeplus-hover-flapping", AS_BUILT), ("quadrotor-hover", {})],
 )
 def test_the_compiled_models_fly_as_their_source_to_the_bit(scenario, overrides):
-    compiled = flight("compiled", scenario, overrides)
-    assert compiled == flight("source", scenario, overrides)
+    compiled = flight("compiled", FLIGHT, scenario, repr(overrides))
+    assert compiled == flight("source", FLIGHT, scenario, repr(overrides))
     parameters = SCENARIOS[scenario].parameters()
     assert compiled != hashlib.sha256(fly_in_process(parameters, 2.4).tobytes()).hexdigest()  # the hash sees a change
 
@@ -107,19 +107,12 @@ print(result.status, result.end_time, result.rows, hashlib.sha256(result.data.to
 )
 def test_the_masters_compiled_exchange_flies_as_its_source_to_the_bit(build_dir, overrides, every, finite, status):
     """Through the four FMUs: the same status, end, rows and data, recorded every tick or every 7th."""
-    flights = []
-    for kind in ("compiled", "source"):
-        done = subprocess.run(
-            [sys.executable, "-c", MASTER_FLIGHT, kind, str(build_dir / "ssp" / "robobee-hover.ssp"), repr(overrides)]
-            + [str(every), "1" if finite else "0"],
-            capture_output=True,
-            text=True,
-            env={**os.environ, "FWMAV_SOURCES": "1" if kind == "source" else "0"},
-        )
-        assert done.returncode == 0, done.stderr
-        flights.append(done.stdout.split())
-    assert flights[0] == flights[1]
-    assert flights[0][0] == status
+    archive = build_dir / "ssp" / "robobee-hover.ssp"
+    compiled, source = (
+        flight(kind, MASTER_FLIGHT, archive, repr(overrides), every, int(finite)) for kind in ("compiled", "source")
+    )
+    assert compiled == source
+    assert compiled.split()[0] == status
 
 
 @pytest.mark.parametrize("checkout", [True, False])

@@ -29,11 +29,18 @@ KEEP_ROWS = 20_000  # rows kept in memory at full resolution (10 s at 2 kHz, ~8 
 CSV_FORMAT = "%.17g"  # every double back to its bits
 
 
+def csv_lines(rows: np.ndarray) -> str:
+    """The rows as result.csv's lines, formatted whole before they are written: a kill then leaves no
+    half-written line (savetxt into a file writes it a line at a time, through an 8-KiB buffer)."""
+    text = io.StringIO()
+    np.savetxt(text, rows, delimiter=",", fmt=CSV_FORMAT)
+    return text.getvalue()
+
+
 def save_csv(path: Path, columns: list, data: np.ndarray):
     """A result.csv of rows held in memory, the same to the byte as the Recorder writes it."""
     with open(path, "w") as file:
-        file.write(",".join(columns) + "\n")
-        np.savetxt(file, data, delimiter=",", fmt=CSV_FORMAT)
+        file.write(",".join(columns) + "\n" + csv_lines(data))
 
 
 @dataclass
@@ -121,12 +128,8 @@ class Recorder:
             self._observe(block)
 
     def _to_file(self, block):
-        """The block's rows appended to result.csv in one write: savetxt writes a line at a time, and its
-        file's buffer went out every 8 KiB, so a kill while it formatted left half a block, half a line."""
         if self.file is not None:
-            text = io.StringIO()
-            np.savetxt(text, block, delimiter=",", fmt=CSV_FORMAT)
-            self.file.write(text.getvalue())
+            self.file.write(csv_lines(block))  # one write
             self.file.flush()
 
     def _observe(self, block):
