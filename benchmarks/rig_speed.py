@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 import fwmav.components.plant
+import fwmav.tools.cosim.exchange
 from fwmav.tools.cosim.inprocess import InProcessRig, fly_in_process
 from fwmav.tools.cosim.master import Master
 from fwmav.tools.experiments.run import build_all, run
@@ -117,9 +118,10 @@ def main():
             host_walls[host] = (summary["wall_time_s"], summary["status"])
     fmi, direct, source = min(fmi_times), min(direct_times), min(source_times)
     ticks = round(stop / 0.0005)  # base ticks of 0.5 ms
-    compiled = not fwmav.components.plant.__file__.endswith(".py")
     print(f"{SCENARIO}, {stop:g} s of flight, {ticks} base ticks, best of {args.repeat}:")
-    print(f"  the models: {'compiled (setup.py)' if compiled else 'NOT COMPILED: from their .py sources'}")
+    for what, module in (("the models", fwmav.components.plant), ("the master's exchange", fwmav.tools.cosim.exchange)):
+        compiled = not module.__file__.endswith(".py")
+        print(f"  {what}: {'compiled (setup.py)' if compiled else 'NOT COMPILED: run from the .py files'}")
     print(
         f"  four-FMU rig (fmpy master):   wall {fmi:6.2f} s   real-time factor {stop / fmi:5.1f}"
         f"   {1e6 * fmi / ticks:5.1f} us/tick"
