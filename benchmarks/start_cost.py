@@ -5,7 +5,7 @@ is 20 ticks, so that almost all of its wall time is start-up, loading and writin
 
 Prints the median and the best of N runs of each variant, interleaved so that the machine's
 noise falls on all alike: the bare interpreter (`python -c pass`), the command's imports alone,
-the run without figures (`--no-figures`), and the run as a user types it (with figure.png and
+the run as a user types it (no figures), and the run with its figures (`--figures`: figure.png and
 wingbeats.png). Each run writes into a fresh folder; the FMUs are built once, before.
 """
 
@@ -31,8 +31,8 @@ def main():
         variants = {
             "python -c pass": lambda i: [sys.executable, "-c", "pass"],
             "import fwmav.tools.cli": lambda i: [sys.executable, "-c", "import fwmav.tools.cli"],
-            "run --no-figures": lambda i: [*run, "--build", str(build), "--out", f"{tmp}/n{i}", "--no-figures"],
-            "run (figures drawn)": lambda i: [*run, "--build", str(build), "--out", f"{tmp}/f{i}"],
+            "run": lambda i: [*run, "--build", str(build), "--out", f"{tmp}/n{i}"],
+            "run --figures": lambda i: [*run, "--build", str(build), "--out", f"{tmp}/f{i}", "--figures"],
         }
         times = {name: [] for name in variants}
         for i in range(args.repeat):

@@ -166,7 +166,9 @@ def test_sigint_stops_every_host_at_a_tick_with_its_files(build_dir, tmp_path, h
     timer = threading.Timer(1.5, os.kill, (os.getpid(), signal.SIGINT))
     timer.start()
     try:
-        summary, out = run("robobee-hover", out=tmp_path / host, build_dir=build_dir, stop_time=20.0, host=host)
+        summary, out = run(
+            "robobee-hover", out=tmp_path / host, build_dir=build_dir, stop_time=20.0, host=host, draw_figures=True
+        )
     finally:
         timer.cancel()
     assert summary["status"] == "interrupted" and summary["signal"] == "SIGINT"

@@ -232,18 +232,26 @@ def test_an_archive_run_by_path_is_labelled_with_the_robot_its_parameter_set_nam
     assert run(str(bare), out=tmp_path / "b", stop_time=0.01)[0]["robot"] == "unknown"
 
 
-def test_a_run_without_figures_loads_neither_scipy_nor_matplotlib_and_writes_no_figure(build_dir, tmp_path):
-    """The light start: a run imports only what it uses (benchmarks/start_cost.py times it)."""
-    code = (
-        "import sys\n"
-        "from fwmav.tools.experiments.run import run\n"
-        f"summary, out = run('robobee-hover', out={str(tmp_path / 'o')!r}, build_dir={str(build_dir)!r},"
-        " stop_time=0.01, draw_figures=False)\n"
-        "print(summary['status'], sorted(m for m in ('scipy', 'matplotlib') if m in sys.modules))\n"
-    )
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert done.stdout.split("\n")[0] == "completed []"
+def test_a_run_as_typed_loads_neither_scipy_nor_matplotlib_and_writes_no_figure(build_dir, tmp_path):
+    """The light start: figures on request, and a run imports only what it uses (benchmarks/start_cost.py
+    times it). Python's own import log says what the whole process loaded."""
+    argv = [sys.executable, "-X", "importtime", "-m", "fwmav.tools.cli", "run", "robobee-hover"]
+    argv += ["--stop-time", "0.01", "--build", str(build_dir), "--out", str(tmp_path / "o")]
+    done = subprocess.run(argv, capture_output=True, text=True, check=True)
+    imported = {line.split("|")[-1].strip() for line in done.stderr.splitlines() if line.startswith("import time:")}
+    assert "fwmav.tools.experiments.run" in imported  # the log is read
+    assert not {m for m in imported if m.split(".")[0] in ("scipy", "matplotlib")}
     assert sorted(p.name for p in (tmp_path / "o").iterdir()) == ["result.csv", "summary.json"]
+    assert "--figures draws figure.png and wingbeats.png" in done.stdout
+
+
+def test_figures_on_request_are_drawn_and_named(build_dir, tmp_path, capsys):
+    args = ["run", "robobee-hover", "--stop-time", "0.05", "--build", str(build_dir), "--out", str(tmp_path)]
+    assert main(args) == 0 and not (tmp_path / "figure.png").exists()
+    assert main([*args, "--figures"]) == 0
+    for name in ("figure.png", "wingbeats.png"):  # PNG files, a figure's size
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and (tmp_path / name).stat().st_size > 10_000
+    assert "summary.json, figure.png, wingbeats.png)" in capsys.readouterr().out
 
 
 def test_a_scenario_run_flies_the_fmus_its_build_extracted_once(build_dir, tmp_path, monkeypatch):

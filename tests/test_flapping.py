@@ -197,7 +197,7 @@ def test_halving_the_internal_step_changes_an_airborne_flight_by_less_than_the_t
 @pytest.mark.slow
 @pytest.mark.parametrize("scenario", ["robobee-hover-flapping", "beeplus-altitude-flapping", "beeplus-hover-flapping"])
 def test_the_flapping_scenarios_stay_within_the_paper_bounds(scenario, build_dir, tmp_path):
-    summary, out = run(scenario, out=tmp_path, build_dir=build_dir)
+    summary, out = run(scenario, out=tmp_path, build_dir=build_dir, draw_figures=True)
     assert (out / "wingbeats.png").stat().st_size > 0
     assert summary["wingbeat_pitch_amplitude_deg"] is not None
     if scenario == "beeplus-altitude-flapping":  # Fig. 6: attitude held, drifts out of the box

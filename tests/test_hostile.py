@@ -216,6 +216,7 @@ def test_ecos_leaves_its_unpacked_archive_in_the_run_folder_only(build_dir, tmp_
                 str(out),
                 "--build",
                 str(build_dir),
+                "--figures",
             ]
         )
         == 0

@@ -70,7 +70,9 @@ def ours(build_dir, tmp_path_factory):
 @pytest.mark.parametrize("host", ["ecos", "container"])
 @pytest.mark.parametrize("scenario", FLIGHT_S)
 def test_each_scenario_flies_in_ecos_and_in_the_container_as_in_our_master(scenario, host, ours, build_dir, tmp_path):
-    summary, out = run(scenario, out=tmp_path, build_dir=build_dir, stop_time=FLIGHT_S[scenario], host=host)
+    summary, out = run(
+        scenario, out=tmp_path, build_dir=build_dir, stop_time=FLIGHT_S[scenario], host=host, draw_figures=True
+    )
     assert summary["status"] == "completed" and summary["host"] == host
     assert (out / "figure.png").stat().st_size > 0
     _, data = states(out)

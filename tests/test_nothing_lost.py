@@ -43,7 +43,7 @@ def rows_of(csv):
 @pytest.mark.parametrize("sent, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_signal_mid_flight_stops_at_a_tick_and_keeps_every_file(fwmav, build_dir, tmp_path, sent, code):
     out = tmp_path / "out"
-    process = fwmav("run", "robobee-hover", "--out", str(out), cwd=tmp_path)
+    process = fwmav("run", "robobee-hover", "--out", str(out), "--figures", cwd=tmp_path)
     wait_for_rows(tmp_path / "out.partial" / "result.csv", 2 * BLOCK_ROWS, process)
     process.send_signal(sent)
     assert process.wait(timeout=60) == code

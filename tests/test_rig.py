@@ -91,7 +91,7 @@ def test_one_seed_gives_one_result_and_another_seed_another(build_dir, tmp_path)
 
 @pytest.mark.slow
 def test_a_safety_cutoff_keeps_the_files_and_exits_non_zero(build_dir, tmp_path, capsys):
-    code = main(["run", "beeplus-altitude", "--build", str(build_dir), "--out", str(tmp_path)])
+    code = main(["run", "beeplus-altitude", "--build", str(build_dir), "--out", str(tmp_path), "--figures"])
     assert code == 3
     summary, d = load(tmp_path)
     assert summary["status"] == "safety_cutoff" and (tmp_path / "figure.png").stat().st_size > 0

@@ -54,10 +54,11 @@ def fly(args) -> int:
         realtime=args.realtime,
         speed=args.speed,
         max_overruns=args.max_overruns,
-        draw_figures=not args.no_figures,
+        draw_figures=args.figures,
     )
     print(json.dumps(summary, indent=2))
-    print(f"results in {out}/ ({', '.join(name for name in OUTPUTS if (out / name).exists())})")
+    written = ", ".join(name for name in OUTPUTS if (out / name).exists())
+    print(f"results in {out}/ ({written}{'' if args.figures else '; --figures draws figure.png and wingbeats.png'})")
     if summary["status"] != "completed":
         print(f"fwmav: {summary['status']}: {summary['reason']}", file=sys.stderr)
     return exit_code(summary)
@@ -78,7 +79,9 @@ def plot(args) -> int:
             raise RunError(f"scenario {scenario!r} is given twice")
     (out / FIGURE).unlink(missing_ok=True)  # never left beside flights it does not show
     for scenario in args.scenarios:
-        summary, flights[scenario] = run(scenario, out=out / scenario, build_dir=args.build, progress=True)
+        summary, flights[scenario] = run(
+            scenario, out=out / scenario, build_dir=args.build, progress=True, draw_figures=True
+        )
         errors = [summary[f"max_{axis}_error_m"] for axis in ("horizontal", "altitude")]
         shown = ["-" if e is None else f"{1000 * e:.2f} mm" for e in errors]
         print(f"{scenario}: {summary['status']}, largest errors {shown[0]} horizontal, {shown[1]} altitude")
@@ -196,7 +199,12 @@ def main(argv: list[str] | None = None) -> int:
     go.add_argument("--build", default="build", help="where the FMUs and archives are built (default build/)")
     go.add_argument("--base-step", type=float, help="master base step in s (default: gcd of the step sizes)")
     go.add_argument("--record-every", type=int, default=1, help="record every N-th base tick (default 1)")
-    go.add_argument("--no-figures", action="store_true", help="write no figure.png, wingbeats.png (a lighter start)")
+    go.add_argument(
+        "--figures",
+        action=argparse.BooleanOptionalAction,
+        default=False,
+        help="draw figure.png and wingbeats.png (default: not, a start 0.5 s lighter; a paced run draws timing.png)",
+    )
     go.add_argument("--realtime", action="store_true", help="tick the base step against the wall clock (paced mode)")
     go.add_argument("--speed", type=float, help="with --realtime: times real time (default 1)")
     go.add_argument(

@@ -167,14 +167,14 @@ def run(
     realtime: bool = False,
     speed: float | None = None,
     max_overruns: int | None = None,
-    draw_figures: bool = True,
+    draw_figures: bool = False,
 ) -> tuple[dict, Path]:
     """Run a scenario or an .ssp in a host; write the result folder; return (summary dict, out folder).
     fmus: {component: FMU path} flown in place of ours (tools.experiments.replace), the archive
     so changed written to the result folder as flown.ssp. realtime: tick against the wall clock at
     `speed` times real time (tools.cosim.pacing), halting past `max_overruns`; its timing goes to
-    summary.json and timing.png. draw_figures: draw figure.png and wingbeats.png (and timing.png); without
-    them a run loads no plotting library (the light start).
+    summary.json and timing.png. draw_figures: draw figure.png and wingbeats.png; without them (and
+    unpaced) a run loads no plotting library, the light start.
 
     Raises RunError, SspError, MasterError or FolderError, naming what is wrong, for a run that
     cannot start; the result folder is then untouched."""
@@ -296,14 +296,14 @@ def run(
         if scenario is None:
             summary["robot"] = system.robot or "unknown"
         write_json(folder.path / "summary.json", summary)
+        if pacer:  # the paced mode's report, as summary.json's timing is
+            plot_timing(pacer, f"{name}, paced", folder.path / "timing.png")
         if draw_figures:
             from fwmav.tools.analysis.figure import plot
 
             with np.errstate(over="ignore", invalid="ignore"):  # a diverged flight is drawn as it is
                 plot(result, summary, folder.path / "figure.png")
                 plot_wingbeats(rows, result.columns, summary, summary["wingbeat_hz"], folder.path / "wingbeats.png")
-                if pacer:
-                    plot_timing(pacer, f"{name}, paced", folder.path / "timing.png")
         # a flight that did not end on its own never takes the place of an earlier result
         out = folder.commit(
             beside=summary["status"] if summary["status"] in (STATUS_INTERRUPTED, STATUS_ERROR) else None
