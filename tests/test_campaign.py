@@ -251,8 +251,7 @@ def test_a_scheduler_without_workers_is_named_before_anything_is_written(tmp_pat
         assert f"--scheduler {address}: no worker joined it within 1 s" in capsys.readouterr().err
         assert not (tmp_path / "out").exists()
     finally:
-        os.killpg(scheduler.pid, signal.SIGTERM)
-        scheduler.wait(timeout=60)
+        end_cluster([scheduler])
         log.close()
 
 
@@ -304,9 +303,7 @@ def test_a_cluster_whose_workers_break_as_they_start_ends_the_campaign_with_an_e
         summary = json.loads((tmp_path / "out" / "summary.json").read_text())
         assert summary["status"] == "error" and message in summary["reason"] and summary["flown_now"] == 0
     finally:
-        for process in processes[::-1]:
-            os.killpg(process.pid, signal.SIGKILL)  # a hanging worker would not end on SIGTERM
-            process.wait(timeout=60)
+        end_cluster(processes, grace=0)  # a hanging worker does not end on SIGTERM
         log.close()
 
 
@@ -408,6 +405,23 @@ def dask_process(*argv, log):
     )
 
 
+def end_cluster(processes, grace=20.0):
+    """Stop [scheduler, worker, ...] from dask_process, the workers first: a nanny that sees its scheduler
+    go first may start a new worker after the signal, which then waits for the scheduler for ever. A
+    group still there after `grace` s (a hanging worker) is killed; no process outlives the test."""
+    for process in processes[::-1]:
+        os.killpg(process.pid, signal.SIGTERM)
+        try:
+            process.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
+            pass
+        try:
+            os.killpg(process.pid, signal.SIGKILL)  # what is left of its group: a worker its nanny started
+        except ProcessLookupError:
+            pass
+        process.wait(timeout=60)
+
+
 @pytest.mark.slow
 def test_an_existing_cluster_flies_the_same_table_and_survives_a_killed_worker(
     tmp_path, build_dir, reference, wait_for_runs
@@ -438,10 +452,7 @@ def test_an_existing_cluster_flies_the_same_table_and_survives_a_killed_worker(
         assert command.returncode == 0, stderr
         assert table(tmp_path / "out") == reference
     finally:
-        for process in processes:
-            os.killpg(process.pid, signal.SIGTERM)
-        for process in processes:
-            process.wait(timeout=60)
+        end_cluster(processes)
         log.close()
 
 
