@@ -203,7 +203,7 @@ def main(argv: list[str] | None = None) -> int:
         "--figures",
         action=argparse.BooleanOptionalAction,
         default=False,
-        help="draw figure.png and wingbeats.png (default: not, a start 0.5 s lighter; a paced run draws timing.png)",
+        help="draw figure.png and wingbeats.png (default: not, a start 0.6 s lighter; a paced run draws timing.png)",
     )
     go.add_argument("--realtime", action="store_true", help="tick the base step against the wall clock (paced mode)")
     go.add_argument("--speed", type=float, help="with --realtime: times real time (default 1)")
