@@ -1,5 +1,5 @@
-"""The `fwmav` console script. The command line's modules take about a second to load; a Ctrl-C in
-that second ends the command as one later does (exit code 130, one line), not with a traceback."""
+"""The `fwmav` console script. The command line's modules take a fraction of a second to load; a Ctrl-C
+then ends the command as one later does (exit code 130, one line), not with a traceback."""
 
 import sys
 

@@ -1,4 +1,4 @@
-"""`fwmav run`: one co-simulation, its result.csv, summary.json, figure.png and wingbeats.png.
+"""`fwmav run`: one co-simulation, its result.csv and summary.json (figure.png, wingbeats.png on request).
 
 The run writes into a folder beside its result folder and takes the result folder's place only
 when it has ended (resultfolder.py); result.csv is written as the flight goes
