@@ -11,12 +11,14 @@ from setuptools import Extension, setup
 
 COMPILED = ("air", "quaternion", "drive", "wings", "plant", "actuation", "mocap", "controller")
 MASTER = "exchange"  # tools/cosim/exchange.py: the master's inner loop, its FMI calls straight to the FMUs
+RECORDER = "csvtext"  # tools/cosim/csvtext.py: result.csv's lines, C++ for std::to_chars
 
 # Cython looks for a module's .pxd under its full name, fwmav/tools/cosim/exchange.pxd, a layout this repository
 # does not have (package-dir in pyproject.toml): a copy there
 INCLUDE = Path("build/include")
 (INCLUDE / "fwmav/tools/cosim").mkdir(parents=True, exist_ok=True)
-shutil.copy2(f"tools/cosim/{MASTER}.pxd", INCLUDE / f"fwmav/tools/cosim/{MASTER}.pxd")  # its time: no rebuild
+for name in (MASTER, RECORDER):
+    shutil.copy2(f"tools/cosim/{name}.pxd", INCLUDE / f"fwmav/tools/cosim/{name}.pxd")  # its time: no rebuild
 
 setup(
     ext_modules=cythonize(
@@ -30,7 +32,16 @@ setup(
             )
             for name in COMPILED
         ]
-        + [Extension(f"fwmav.tools.cosim.{MASTER}", [f"tools/cosim/{MASTER}.py"], optional=True)],
+        + [Extension(f"fwmav.tools.cosim.{MASTER}", [f"tools/cosim/{MASTER}.py"], optional=True)]
+        + [
+            Extension(
+                f"fwmav.tools.cosim.{RECORDER}",
+                [f"tools/cosim/{RECORDER}.py"],
+                language="c++",
+                extra_compile_args=["-std=c++17"],  # std::to_chars of a double: GCC 11 and later
+                optional=True,
+            )
+        ],
         compiler_directives={"language_level": 3, "annotation_typing": False},  # Python semantics
         build_dir="build/cython",
         include_path=[str(INCLUDE)],

@@ -5,23 +5,27 @@ import ast
 import hashlib
 import importlib
 import importlib.machinery
+import io
 import os
 import shutil
 import subprocess
 import sys
 import zipfile
 
+import numpy as np
 import pytest
 
 from fwmav.components.registry import REGISTRY
 from fwmav.tools.build import ROOT
+from fwmav.tools.cosim.csvtext import csv_lines
 from fwmav.tools.cosim.inprocess import fly_in_process
+from fwmav.tools.experiments.run import run
 from fwmav.tools.experiments.scenarios import SCENARIOS
 
 SETUP = {
     node.targets[0].id: ast.literal_eval(node.value)
     for node in ast.parse((ROOT / "setup.py").read_text()).body
-    if isinstance(node, ast.Assign) and node.targets[0].id in ("COMPILED", "MASTER")
+    if isinstance(node, ast.Assign) and node.targets[0].id in ("COMPILED", "MASTER", "RECORDER")
 }
 COMPILED = SETUP["COMPILED"]
 AS_BUILT = {
@@ -51,10 +55,29 @@ def test_every_module_the_models_run_is_compiled():
         assert module.__file__.endswith(suffix), f"{module.__name__} runs from {module.__file__}: run tools/setup.sh"
     for component in REGISTRY.values():
         assert component.model.__module__.rsplit(".", 1)[-1] in COMPILED, f"{component.name}'s model is not compiled"
-    exchange = importlib.import_module(f"fwmav.tools.cosim.{SETUP['MASTER']}")
-    assert exchange.__file__.endswith(suffix), (
-        f"the master's exchange runs from {exchange.__file__}: run tools/setup.sh"
-    )
+    for name in (SETUP["MASTER"], SETUP["RECORDER"]):
+        module = importlib.import_module(f"fwmav.tools.cosim.{name}")
+        assert module.__file__.endswith(suffix), f"{module.__name__} runs from {module.__file__}: run tools/setup.sh"
+
+
+def test_the_compiled_csv_lines_are_savetxts_to_the_byte_and_read_back_to_the_bit(build_dir, tmp_path):
+    """csvtext's source branch is numpy.savetxt at %.17g: any double, a NaN of either sign, the
+    extremes, a tie at the 17th digit, and a flight's rows."""
+    rng = np.random.default_rng(7)
+    bits = rng.integers(np.iinfo(np.int64).min, np.iinfo(np.int64).max, size=(100_000, 6), dtype=np.int64)
+    special = [0.0, -0.0, np.inf, -np.inf, np.nan, -np.nan, 5e-324, -2.2250738585072014e-308, 1.7976931348623157e308]
+    special += [2251799813685247.75, 0.1, 1e16, 1e-5, 123.0, 2.5e-7, -1.2345678901234567e-300]
+    run("robobee-hover", out=tmp_path, build_dir=build_dir, stop_time=0.2, overrides=AS_BUILT)
+    flown = np.loadtxt(tmp_path / "result.csv", delimiter=",", skiprows=1)
+    for rows in (bits.view(np.float64), np.array(special).reshape(-1, 4), flown, flown[:, ::3], np.empty((0, 5))):
+        text = io.StringIO()
+        np.savetxt(text, rows, delimiter=",", fmt="%.17g")
+        assert csv_lines(rows) == text.getvalue()
+        if not len(rows):
+            continue
+        back = np.loadtxt(io.StringIO(csv_lines(rows)), delimiter=",", ndmin=2).reshape(rows.shape)
+        same = (back.view(np.int64) == rows.view(np.int64)) | (np.isnan(back) & np.isnan(rows))
+        assert same.all()
 
 
 def flight(kind, script, *args):
@@ -113,6 +136,26 @@ def test_the_masters_compiled_exchange_flies_as_its_source_to_the_bit(build_dir,
     )
     assert compiled == source
     assert compiled.split()[0] == status
+
+
+CLI_RUN = """
+import sys
+import fwmav.tools.cosim.csvtext as csvtext
+assert csvtext.__file__.endswith(".py") == (sys.argv[1] == "source"), csvtext.__file__
+from fwmav.tools.cli import main
+sys.exit(main(sys.argv[2:]))
+"""
+
+
+def test_a_run_from_the_sources_writes_the_compiled_runs_result_csv_to_the_byte(build_dir, tmp_path):
+    """The whole path, the recorder's formatter included: `fwmav run` with every compiled module, then with none."""
+    written = []
+    for kind in ("compiled", "source"):
+        out = tmp_path / kind
+        flight(kind, CLI_RUN, "run", "robobee-hover", "--stop-time", 0.3, "--set", "plant.gust_sigma=0.3",
+               "--build", build_dir, "--out", out)  # fmt: skip
+        written.append((out / "result.csv").read_bytes())
+    assert written[0] == written[1] and written[0].count(b"\n") == 602  # the header, 601 ticks
 
 
 @pytest.mark.parametrize("checkout", [True, False])

@@ -16,13 +16,14 @@ if ! "$PYTHON" -m venv --help >/dev/null 2>&1 || ! "$PYTHON" -c 'import ensurepi
         exit 1
     fi
 fi
-# The models' modules compile with Cython at install (setup.py): a C compiler and Python's headers.
+# The models' modules compile with Cython at install (setup.py): a C and C++ compiler (csvtext.py is
+# C++) and Python's headers.
 include=$("$PYTHON" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')
-if ! command -v cc >/dev/null || [ ! -f "$include/Python.h" ]; then
+if ! command -v cc >/dev/null || ! command -v c++ >/dev/null || [ ! -f "$include/Python.h" ]; then
     if command -v apt-get >/dev/null; then
-        apt-get update -q && apt-get install -y -q gcc python3-dev
+        apt-get update -q && apt-get install -y -q gcc g++ python3-dev
     else
-        echo "setup: a C compiler and Python's headers ($include/Python.h) are needed (Debian: gcc python3-dev)" >&2
+        echo "setup: C and C++ compilers and Python's headers ($include/Python.h) are needed (Debian: gcc g++ python3-dev)" >&2
         exit 1
     fi
 fi

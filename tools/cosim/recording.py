@@ -8,7 +8,6 @@ memory for the figures, every row up to `keep_rows`, then every second row, ever
 so memory stays bounded for any stop time.
 """
 
-import io
 import json
 import os
 from dataclasses import dataclass
@@ -16,6 +15,8 @@ from math import isfinite
 from pathlib import Path
 
 import numpy as np
+
+from fwmav.tools.cosim.csvtext import csv_lines
 
 STATUS_COMPLETED = "completed"
 STATUS_SAFETY_CUTOFF = "safety_cutoff"
@@ -26,15 +27,6 @@ STATUS_RUNNING = "running"  # in summary.json while the run goes on; left there 
 
 BLOCK_ROWS = 2000  # rows per flushed block: 1 s of flight at 2 kHz
 KEEP_ROWS = 20_000  # rows kept in memory at full resolution (10 s at 2 kHz, ~8 MB), for the figures
-CSV_FORMAT = "%.17g"  # every double back to its bits
-
-
-def csv_lines(rows: np.ndarray) -> str:
-    """The rows as result.csv's lines, formatted whole before they are written: a kill then leaves no
-    half-written line (savetxt into a file writes it a line at a time, through an 8-KiB buffer)."""
-    text = io.StringIO()
-    np.savetxt(text, rows, delimiter=",", fmt=CSV_FORMAT)
-    return text.getvalue()
 
 
 def save_csv(path: Path, columns: list, data: np.ndarray):
@@ -129,7 +121,7 @@ class Recorder:
 
     def _to_file(self, block):
         if self.file is not None:
-            self.file.write(csv_lines(block))  # one write
+            self.file.write(csv_lines(block))  # formatted whole, one write: a kill leaves no half line
             self.file.flush()
 
     def _observe(self, block):
