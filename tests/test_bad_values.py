@@ -162,17 +162,18 @@ def test_seed_high_reaches_seeds_past_an_fmi_integer_deterministically(build_dir
 @pytest.mark.parametrize("host", ["fmpy", "ecos", "libcosim", "container"])
 @pytest.mark.slow
 def test_sigint_stops_every_host_at_a_tick_with_its_files(build_dir, tmp_path, host):
-    """SIGINT from another thread 1.5 s in: the handler the run installs catches it in the main thread."""
+    """SIGINT from another thread 1.5 s in: the handler the run installs catches it in the main thread. The
+    flight is 60 s, which no host flies in 1.5 s (ours flies 20 s in about 1 s)."""
     timer = threading.Timer(1.5, os.kill, (os.getpid(), signal.SIGINT))
     timer.start()
     try:
         summary, out = run(
-            "robobee-hover", out=tmp_path / host, build_dir=build_dir, stop_time=20.0, host=host, draw_figures=True
+            "robobee-hover", out=tmp_path / host, build_dir=build_dir, stop_time=60.0, host=host, draw_figures=True
         )
     finally:
         timer.cancel()
     assert summary["status"] == "interrupted" and summary["signal"] == "SIGINT"
-    assert 0 < summary["end_time"] < 20.0
+    assert 0 < summary["end_time"] < 60.0
     data = np.loadtxt(out / "result.csv", delimiter=",", skiprows=1)
     assert data[-1, 0] == pytest.approx(summary["end_time"], abs=1e-12)
     assert json.loads((out / "summary.json").read_text())["status"] == "interrupted"

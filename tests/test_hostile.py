@@ -174,7 +174,7 @@ def test_an_interrupted_run_is_kept_beside_a_completed_one_and_never_replaces_it
     out = tmp_path / "out"
     assert main(["run", "robobee-hover", "--stop-time", "0.5", "--out", str(out), "--build", str(build_dir)]) == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    process = fwmav("run", "robobee-hover", "--out", str(out), cwd=tmp_path)
+    process = fwmav("run", "robobee-hover", "--stop-time", "60", "--out", str(out), cwd=tmp_path)  # 3 s, not 1
     wait_for(tmp_path / "out.partial" / "result.csv", process)
     time.sleep(1.0)
     process.send_signal(signal.SIGINT)

@@ -43,14 +43,14 @@ def rows_of(csv):
 @pytest.mark.parametrize("sent, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_signal_mid_flight_stops_at_a_tick_and_keeps_every_file(fwmav, build_dir, tmp_path, sent, code):
     out = tmp_path / "out"
-    process = fwmav("run", "robobee-hover", "--out", str(out), "--figures", cwd=tmp_path)
+    process = fwmav("run", "robobee-hover", "--stop-time", "60", "--out", str(out), "--figures", cwd=tmp_path)
     wait_for_rows(tmp_path / "out.partial" / "result.csv", 2 * BLOCK_ROWS, process)
     process.send_signal(sent)
     assert process.wait(timeout=60) == code
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted" and summary["signal"] == signal.Signals(sent).name
     # the signal came once 2 blocks, ticks 0 .. 2 BLOCK_ROWS - 1, were written: it stops at that tick or later
-    assert (2 * BLOCK_ROWS - 1) * BASE <= summary["end_time"] < 20.0
+    assert (2 * BLOCK_ROWS - 1) * BASE <= summary["end_time"] < 60.0
     header, data = rows_of(out / "result.csv")
     assert header[0] == "time" and len(header) == data.shape[1]
     # every base tick up to the one it stopped at, ticks exact
@@ -65,7 +65,7 @@ def test_a_signal_mid_flight_stops_at_a_tick_and_keeps_every_file(fwmav, build_d
 def test_a_signal_the_process_was_told_to_ignore_stays_ignored_during_a_flight(build_dir, tmp_path):
     """nohup ignores SIGHUP for the command it starts: the flight must not take it up again."""
     out = tmp_path / "out"
-    argv = [sys.executable, "-m", "fwmav.tools.cli", "run", "robobee-hover", "--stop-time", "3", "--out", str(out)]
+    argv = [sys.executable, "-m", "fwmav.tools.cli", "run", "robobee-hover", "--stop-time", "30", "--out", str(out)]
     process = subprocess.Popen(
         [*argv, "--build", str(build_dir)],
         cwd=tmp_path,
@@ -83,7 +83,7 @@ def test_a_killed_run_leaves_a_valid_csv_and_a_summary_that_says_so_and_the_next
     fwmav, build_dir, tmp_path
 ):
     out = tmp_path / "out"
-    process = fwmav("run", "robobee-hover", "--out", str(out), cwd=tmp_path)
+    process = fwmav("run", "robobee-hover", "--stop-time", "60", "--out", str(out), cwd=tmp_path)
     partial = tmp_path / "out.partial"
     wait_for_rows(partial / "result.csv", 3 * BLOCK_ROWS, process)
     process.kill()
@@ -105,14 +105,14 @@ def test_a_second_run_into_a_folder_being_written_is_refused_and_the_first_one_f
     fwmav, build_dir, tmp_path, capsys
 ):
     out = tmp_path / "out"
-    first = fwmav("run", "robobee-hover", "--stop-time", "8", "--out", str(out), cwd=tmp_path)
+    first = fwmav("run", "robobee-hover", "--stop-time", "30", "--out", str(out), cwd=tmp_path)  # 1.5 s
     wait_for_rows(tmp_path / "out.partial" / "result.csv", BLOCK_ROWS, first)
     code = main(["run", "beeplus-hover", "--stop-time", "0.01", "--out", str(out), "--build", str(build_dir)])
     err = capsys.readouterr().err.strip()
     assert code == 1 and f"another run (pid {first.pid}) is writing it" in err and len(err.splitlines()) == 1
     assert first.wait(timeout=120) == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["scenario"] == "robobee-hover" and summary["end_time"] == 8.0
+    assert summary["scenario"] == "robobee-hover" and summary["end_time"] == 30.0
 
 
 def test_a_refused_run_leaves_the_previous_results_untouched(build_dir, tmp_path, capsys):
