@@ -3,7 +3,8 @@ against numpy.savetxt, the same text to the byte, and what each gives a whole 20
 
     python benchmarks/result_writing.py [--repeat N] [--build DIR]
 
-Prints, median of N rounds, each round running both side by side (this machine is shared and noisy):
+Prints, median of N rounds, each round running both side by side, in turn first (this machine is shared
+and noisy):
 - the time to format a 20-s flight's result.csv rows (40,001 rows in 2,000-row blocks, as the recorder
   writes them), per row and per flight, and the ratio;
 - the same run's realtime_factor in summary.json (the flight with its recording, as a user reads it)
@@ -50,7 +51,7 @@ def main():
         rows = np.loadtxt(out / "result.csv", delimiter=",", skiprows=1)
         for i in range(args.repeat):
             texts = []
-            for name, formatter in kinds.items():
+            for name, formatter in list(kinds.items())[:: 1 if i % 2 else -1]:  # each first in every other round
                 seconds, text = format_all(formatter, rows)
                 formatting[name].append(seconds)
                 texts.append(text)

@@ -15,6 +15,7 @@ import zipfile
 import numpy as np
 import pytest
 
+import fwmav.tools.cosim.csvtext as csvtext
 from fwmav.components.registry import REGISTRY
 from fwmav.tools.build import ROOT
 from fwmav.tools.cosim.csvtext import csv_lines
@@ -62,20 +63,28 @@ def test_every_module_the_models_run_is_compiled():
 
 def test_the_compiled_csv_lines_are_savetxts_to_the_byte_and_read_back_to_the_bit(build_dir, tmp_path):
     """csvtext's source branch is numpy.savetxt at %.17g: any double, a NaN of either sign, the
-    extremes, a tie at the 17th digit, and a flight's rows."""
+    extremes, ties at the 17th digit (whose digit before is odd, and even: half-even and half-up
+    differ there), blocks of the widest values (24 characters, which fill the buffer), a flight's
+    rows; and what the compiled path leaves to savetxt (read-only, 1-D, float32, no column)."""
+    assert csvtext.__file__.endswith(tuple(importlib.machinery.EXTENSION_SUFFIXES)), csvtext.__file__
     rng = np.random.default_rng(7)
     bits = rng.integers(np.iinfo(np.int64).min, np.iinfo(np.int64).max, size=(100_000, 6), dtype=np.int64)
     special = [0.0, -0.0, np.inf, -np.inf, np.nan, -np.nan, 5e-324, -2.2250738585072014e-308, 1.7976931348623157e308]
-    special += [2251799813685247.75, 0.1, 1e16, 1e-5, 123.0, 2.5e-7, -1.2345678901234567e-300]
+    special += [2251799813685247.75, 599596647254611.625, 0.1, 1e16, 1e-5, 123.0, 2.5e-7, 9.999999999999999e22, 1e23]
     run("robobee-hover", out=tmp_path, build_dir=build_dir, stop_time=0.2, overrides=AS_BUILT)
     flown = np.loadtxt(tmp_path / "result.csv", delimiter=",", skiprows=1)
-    for rows in (bits.view(np.float64), np.array(special).reshape(-1, 4), flown, flown[:, ::3], np.empty((0, 5))):
+    read_only = flown.copy()
+    read_only.flags.writeable = False
+    widest = [np.full((2000, 47), -1.2345678901234567e-308), np.full((100, 3), -0.00012345678901234567)]
+    tables = [bits.view(np.float64), np.array(special).reshape(-1, 3), *widest, flown, flown[:, ::3], read_only]
+    for rows in (*tables, flown[:, 0], flown.astype(np.float32), np.empty((0, 5)), np.empty((3, 0))):
         text = io.StringIO()
         np.savetxt(text, rows, delimiter=",", fmt="%.17g")
         assert csv_lines(rows) == text.getvalue()
-        if not len(rows):
-            continue
-        back = np.loadtxt(io.StringIO(csv_lines(rows)), delimiter=",", ndmin=2).reshape(rows.shape)
+    ties = np.array([[599596647254611.625, 2251799813685247.75]])  # exactly halfway between 17-digit decimals
+    assert csv_lines(ties) == "599596647254611.62,2251799813685247.8\n"  # to even
+    for rows in tables:
+        back = np.loadtxt(io.StringIO(csv_lines(rows)), delimiter=",", ndmin=2)
         same = (back.view(np.int64) == rows.view(np.int64)) | (np.isnan(back) & np.isnan(rows))
         assert same.all()
 
