@@ -16,6 +16,7 @@ cdef class Link:
     cdef unsigned int* in_vr
     cdef unsigned int* out_vr
     cdef double* in_values
+    cdef object start
     cdef SetReal c_set_real
     cdef DoStep c_do_step
     cdef GetReal c_get_real

@@ -33,7 +33,7 @@ class Link:
     def __init__(self, fmu):
         self.fmu = fmu  # holds the ctypes buffers the pointers below point into
         self.n_in, self.n_out = len(fmu.inputs), len(fmu.outputs)
-        self.sources = np.array(fmu.inputs, dtype=np.intp)
+        self.sources = np.array(fmu.inputs, dtype=np.intp) if cython.compiled else list(fmu.inputs)  # a list: faster
         self.out_start = fmu.out_start
         self.step_size = fmu.step_size.value
         self.fresh = True  # its inputs not yet set in this flight
@@ -47,6 +47,7 @@ class Link:
             self.c_get_real = cython.cast(GetReal, cython.cast(cython.size_t, _pointer(fmu.get_real)))  # noqa: F821
         else:
             self.in_values = fmu.in_values
+            self.start = ctypes.c_double()  # the step's start, set for each step rather than built
 
     # fmt: off
     @cython.ccall
@@ -78,7 +79,8 @@ class Link:
                 status = self.c_do_step(self.component, t, self.step_size, 1)
         else:
             fmu = self.fmu
-            status = fmu.do_step(fmu.component, ctypes.c_double(t), fmu.step_size, 1)
+            self.start.value = t
+            status = fmu.do_step(fmu.component, self.start, fmu.step_size, 1)
         return STEP_FAILED if status > 1 else REACHED
 
     @cython.ccall
@@ -94,7 +96,7 @@ class Link:
         else:
             fmu = self.fmu
             fmu.get_real(fmu.component, fmu.out_vr, fmu.n_out, fmu.out_values)
-            bus[self.out_start : self.out_start + self.n_out] = fmu.out_values
+            bus[self.out_start : self.out_start + self.n_out] = fmu.out_values[:]  # [:] converts in C, 5 x faster
 
 
 class Exchange:
@@ -117,7 +119,7 @@ class Exchange:
         self.table = self.rows
         self.filled = 0
         self.base = base
-        self.stops = np.array(stops, dtype=np.intp)
+        self.stops = np.array(stops, dtype=np.intp) if cython.compiled else list(stops)
         self.finite = finite
         self.recorded = -1
         self.failed = None

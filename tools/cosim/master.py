@@ -412,9 +412,7 @@ class Master:
                 raise MasterError(logger.errors(fmu.name)[0])
 
     def _loop(self, n_ticks, recorder, progress, stop_request, pacer):
-        bus_index, logger = self.bus_index, self.logger
-        base = self.base_ns / NANOSECONDS
-        columns = [f"{c}.{v}" for c, v in bus_index]
+        logger, base, columns = self.logger, self.schedule.base, self.columns[1:]
         rule = StopRule(columns, self.stop_signals, stop_request, finite=self.check_finite)
         exchange = Exchange(self.fmus, len(columns), base, recorder.block_rows, rule.stops, self.check_finite)
         status, reason, tick = STATUS_COMPLETED, "reached the stop time", 0
@@ -432,7 +430,7 @@ class Master:
                         break
                     end = min(n_ticks, tick + chunk, (tick // report + 1) * report if progress else n_ticks)
                     tick, why = exchange.run(tick, end, self.record_every)
-                    if why == FULL or pacer:  # paced: every row at once, for the idle time's writing
+                    if why == FULL or (pacer and exchange.filled):  # paced: each row at once, for the idle time
                         recorder.extend(exchange.take())
                     if why in (SET_FAILED, STEP_FAILED):
                         call, name = "fmi2SetReal" if why == SET_FAILED else "fmi2DoStep", exchange.failed.name
