@@ -12,7 +12,6 @@ and noisy):
 """
 
 import argparse
-import io
 import statistics
 import tempfile
 import time
@@ -20,16 +19,9 @@ import time
 import numpy as np
 
 import fwmav.tools.cosim.recording as recording
-from fwmav.tools.cosim.csvtext import CSV_FORMAT, csv_lines
+from fwmav.tools.cosim.csvtext import csv_lines, savetxt_lines
 from fwmav.tools.cosim.recording import BLOCK_ROWS
 from fwmav.tools.experiments.run import run
-
-
-def savetxt_lines(rows):
-    """csvtext's interpreted branch: numpy.savetxt at %.17g."""
-    text = io.StringIO()
-    np.savetxt(text, rows, delimiter=",", fmt=CSV_FORMAT)
-    return text.getvalue()
 
 
 def format_all(formatter, rows):

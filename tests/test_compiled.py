@@ -65,7 +65,7 @@ def test_the_compiled_csv_lines_are_savetxts_to_the_byte_and_read_back_to_the_bi
     """csvtext's source branch is numpy.savetxt at %.17g: any double, a NaN of either sign, the
     extremes, ties at the 17th digit (whose digit before is odd, and even: half-even and half-up
     differ there), blocks of the widest values (24 characters, which fill the buffer), a flight's
-    rows; and what the compiled path leaves to savetxt (read-only, 1-D, float32, no column)."""
+    rows, read-only ones too; and what the compiled path leaves to savetxt (1-D, float32, no column)."""
     assert csvtext.__file__.endswith(tuple(importlib.machinery.EXTENSION_SUFFIXES)), csvtext.__file__
     rng = np.random.default_rng(7)
     bits = rng.integers(np.iinfo(np.int64).min, np.iinfo(np.int64).max, size=(100_000, 6), dtype=np.int64)

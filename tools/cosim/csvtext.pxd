@@ -7,3 +7,6 @@ cdef extern from "<charconv>" namespace "std" nogil:
     cdef struct to_chars_result:
         char* ptr
     to_chars_result to_chars(char* first, char* last, double value, chars_format fmt, int precision)
+
+
+cpdef str _formatted(const double[:, ::1] table)  # const: read-only arrays too

@@ -18,10 +18,15 @@ WIDEST = 25  # characters a value takes at most: "-1.2345678901234567e-308" and 
 
 def csv_lines(rows) -> str:
     """The rows (n x m) as n lines of m comma-separated values: compiled for what the recorder
-    writes (a 2-D float64 array that can be written), numpy.savetxt for anything else."""
+    writes (a 2-D float64 array), numpy.savetxt for anything else."""
     rows = np.asarray(rows)
-    if cython.compiled and rows.ndim == 2 and rows.shape[1] and rows.dtype == np.float64 and rows.flags.writeable:
+    if cython.compiled and rows.ndim == 2 and rows.shape[1] and rows.dtype == np.float64:
         return _formatted(np.ascontiguousarray(rows))
+    return savetxt_lines(rows)
+
+
+def savetxt_lines(rows) -> str:
+    """csv_lines by numpy.savetxt: where this file is not compiled, and the reference it is timed against."""
     lines = io.StringIO()
     np.savetxt(lines, rows, delimiter=",", fmt=CSV_FORMAT)
     return lines.getvalue()
@@ -30,7 +35,7 @@ def csv_lines(rows) -> str:
 # fmt: off
 @cython.boundscheck(False)  # i < n, j < m
 @cython.wraparound(False)
-@cython.locals(table=cython.double[:, ::1], n=cython.Py_ssize_t, m=cython.Py_ssize_t, i=cython.Py_ssize_t,
+@cython.locals(n=cython.Py_ssize_t, m=cython.Py_ssize_t, i=cython.Py_ssize_t,
     j=cython.Py_ssize_t, at=cython.Py_ssize_t, widest=cython.Py_ssize_t, x=cython.double, text=cython.p_char)
 # fmt: on
 def _formatted(table) -> str:
@@ -52,4 +57,4 @@ def _formatted(table) -> str:
                     at = to_chars(text + at, text + at + widest, x, chars_format.general, 17).ptr - text  # noqa: F821
                 text[at] = 44 if j < m - 1 else 10  # "," or "\n"
                 at += 1
-    return buffer[:at].decode("ascii")
+    return str(memoryview(buffer)[:at], "ascii")  # one copy, not two
