@@ -239,13 +239,8 @@ def test_a_scheduler_that_does_not_answer_is_named_with_the_time_waited(tmp_path
 
 def test_a_scheduler_without_workers_is_named_before_anything_is_written(tmp_path, build_dir, capsys):
     log = open(tmp_path / "dask.log", "w")
-    scheduler = dask_process("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                             "--scheduler-file", str(tmp_path / "s.json"), log=log)  # fmt: skip
+    scheduler, address = start_scheduler(tmp_path, log)
     try:
-        deadline = time.monotonic() + 60
-        while not (tmp_path / "s.json").exists() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        address = json.loads((tmp_path / "s.json").read_text())["address"]
         args = ["campaign", str(write_spec(tmp_path)), "--out", str(tmp_path / "out"), "--build", str(build_dir)]
         assert main([*args, "--scheduler", address, "--timeout", "1"]) == 1
         assert f"--scheduler {address}: no worker joined it within 1 s" in capsys.readouterr().err
@@ -286,15 +281,11 @@ def test_a_cluster_whose_workers_break_as_they_start_ends_the_campaign_with_an_e
     "Can not use replicate to delete data", and a worker that hangs kept it waiting for ever."""
     (tmp_path / "broken_at_start.py").write_text(BROKEN_AT_START.replace("{how}", how))
     log = open(tmp_path / "dask.log", "w")
-    processes = [dask_process("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                              "--scheduler-file", str(tmp_path / "s.json"), log=log)]  # fmt: skip
+    scheduler, address = start_scheduler(tmp_path, log)
+    processes = [scheduler]
     try:
-        deadline = time.monotonic() + 60
-        while not (tmp_path / "s.json").exists() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        processes.append(dask_process("worker", "--scheduler-file", str(tmp_path / "s.json"), "--nthreads", "1",
+        processes.append(dask_process("worker", address, "--nthreads", "1",
                                       "--preload", str(tmp_path / "broken_at_start.py"), log=log))  # fmt: skip
-        address = json.loads((tmp_path / "s.json").read_text())["address"]
         args = ["campaign", str(write_spec(tmp_path)), "--out", str(tmp_path / "out"), "--build", str(build_dir)]
         started = time.monotonic()
         assert main([*args, "--scheduler", address, "--timeout", "5"]) == 1
@@ -405,6 +396,21 @@ def dask_process(*argv, log):
     )
 
 
+def start_scheduler(folder, log):
+    """A `dask scheduler` on a free local port, and its address once its scheduler file is written."""
+    path = folder / "scheduler.json"
+    scheduler = dask_process("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                             "--scheduler-file", str(path), log=log)  # fmt: skip
+    deadline = time.monotonic() + 60
+    while not path.exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    try:
+        return scheduler, json.loads(path.read_text())["address"]
+    except (OSError, ValueError, KeyError):
+        end_cluster([scheduler])
+        raise
+
+
 def end_cluster(processes, grace=20.0):
     """Stop [scheduler, worker, ...] from dask_process, the workers first: a nanny that sees its scheduler
     go first may start a new worker after the signal, which then waits for the scheduler for ever. A
@@ -427,14 +433,9 @@ def test_an_existing_cluster_flies_the_same_table_and_survives_a_killed_worker(
     tmp_path, build_dir, reference, wait_for_runs
 ):
     log = open(tmp_path / "dask.log", "w")
-    scheduler_file = tmp_path / "scheduler.json"
-    processes = [dask_process("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                              "--scheduler-file", str(scheduler_file), log=log)]  # fmt: skip
+    scheduler, address = start_scheduler(tmp_path, log)
+    processes = [scheduler]
     try:
-        deadline = time.monotonic() + 60
-        while not scheduler_file.exists() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        address = json.loads(scheduler_file.read_text())["address"]
         for i in range(2):
             processes.append(dask_process("worker", address, "--nthreads", "1", "--no-dashboard",
                                           "--local-directory", str(tmp_path / f"w{i}"), log=log))  # fmt: skip

@@ -51,14 +51,12 @@ print(hashlib.sha256(fly_in_process(parameters, 2.5).tobytes()).hexdigest())
 
 def test_every_module_the_models_run_is_compiled():
     suffix = tuple(importlib.machinery.EXTENSION_SUFFIXES)
-    for name in COMPILED:
-        module = importlib.import_module(f"fwmav.components.{name}")
+    names = [f"components.{name}" for name in COMPILED] + [f"tools.cosim.{SETUP[k]}" for k in ("MASTER", "RECORDER")]
+    for name in names:
+        module = importlib.import_module(f"fwmav.{name}")
         assert module.__file__.endswith(suffix), f"{module.__name__} runs from {module.__file__}: run tools/setup.sh"
     for component in REGISTRY.values():
         assert component.model.__module__.rsplit(".", 1)[-1] in COMPILED, f"{component.name}'s model is not compiled"
-    for name in (SETUP["MASTER"], SETUP["RECORDER"]):
-        module = importlib.import_module(f"fwmav.tools.cosim.{name}")
-        assert module.__file__.endswith(suffix), f"{module.__name__} runs from {module.__file__}: run tools/setup.sh"
 
 
 def test_the_compiled_csv_lines_are_savetxts_to_the_byte_and_read_back_to_the_bit(build_dir, tmp_path):
