@@ -1,9 +1,10 @@
-"""Ctrl-C and SIGTERM as a request to stop at the next tick boundary.
+"""Ctrl-C and SIGTERM as a request to stop at a tick boundary.
 
 While a flight is on, the default handlers would raise KeyboardInterrupt wherever Python
 happens to be, often inside an FMU's own Python code (which pythonfmu reports as a failed
 doStep) or inside matplotlib. Instead the signal is noted, every host's loop looks at
-`request.signal` once per tick, and the run ends as `interrupted`, its results written. A second
+`request.signal` (the other hosts' once per tick, our master's every CHUNK_TICKS ticks, 0.1 s of
+flight and a few ms of wall time), and the run ends as `interrupted`, its results written. A second
 signal during the flight stops it within the step it is in.
 """
 

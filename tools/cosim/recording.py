@@ -192,7 +192,7 @@ class StopRule:
         bad = self.finite and self.non_finite(values)
         if bad:
             return STATUS_ERROR, f"{bad} at t = {t:.4f} s: the flight cannot go on (a failed FMU publishes NaN)"
-        for i in self.stops:  # every tick of the master: no list built unless one fired
+        for i in self.stops:  # every tick of the other hosts: no list built unless one fired
             if values[i] != 0.0:
                 fired = ", ".join(self.columns[j] for j in self.stops if values[j] != 0.0)
                 return STATUS_SAFETY_CUTOFF, f"{fired} at t = {t:.4f} s"

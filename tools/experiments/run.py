@@ -2,8 +2,8 @@
 
 The run writes into a folder beside its result folder and takes the result folder's place only
 when it has ended (resultfolder.py); result.csv is written as the flight goes
-(tools/cosim/recording.py); Ctrl-C, SIGTERM and SIGHUP end the flight at the next tick as
-`interrupted`, with every file written (tools/cosim/interrupt.py). Every number is checked where
+(tools/cosim/recording.py); Ctrl-C, SIGTERM and SIGHUP end the flight at a tick, within 0.1 s of
+flight, as `interrupted`, with every file written (tools/cosim/interrupt.py). Every number is checked where
 it enters, before time 0.
 """
 
