@@ -33,9 +33,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from math import cos, pi, radians, sqrt
 
-import numpy as np
-
 from ..drive import LAYOUT_BIMORPHS, LAYOUT_ROTORS, LAYOUT_UNIMORPHS
+from ..linalg import solve
 from ..parameters import matrix, matrix_values
 from ..plant import WING_AVERAGED, WING_FLAPPING, G
 from ..wings import WING_COUNT
@@ -340,7 +339,7 @@ def with_flapping_wings(parameters):
     p = {component: dict(values) for component, values in parameters.items()}
     p["plant"]["wing_model"] = WING_FLAPPING
     actuation = p["actuation"]
-    hover = np.linalg.solve(matrix(actuation, "M_nom"), [p["plant"]["m"] * G, 0.0, 0.0, 0.0])
+    hover = solve(matrix(actuation, "M_nom"), [p["plant"]["m"] * G, 0.0, 0.0, 0.0])  # fixed order: committed
     for i, amplitude in enumerate(hover, start=1):
         if amplitude > 0:
             actuation[f"a_max{i}"] = sqrt(actuation[f"a_max{i}"] * amplitude)

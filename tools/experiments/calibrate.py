@@ -13,13 +13,14 @@ nothing to measure, and is refused with a ValueError that names it.
 """
 
 from dataclasses import dataclass
-from math import ceil
+from math import ceil, fsum
 from pathlib import Path
 
 import numpy as np
 
 from fwmav.components import actuation as actuation_component
 from fwmav.components.actuation import Actuation
+from fwmav.components.linalg import lstsq
 from fwmav.components.parameters import matrix_values
 from fwmav.components.plant import WING_FLAPPING, G, Plant
 from fwmav.components.robots import ROBOTS, has_wings, winged_robots, with_flapping_wings
@@ -37,19 +38,21 @@ AVERAGE_BEATS = 10  # wingbeats averaged per command
 
 def mean_body_wrench(parameters, a, settle=SETTLE_BEATS, beats=AVERAGE_BEATS):
     """(F1, F2, F3, T1, T2, T3) of the wings in the body frame, in N and N m, averaged over whole
-    wingbeats with the body held fixed, for the command channels a held by the robot's driver."""
+    wingbeats with the body held fixed, for the command channels a held by the robot's driver.
+    Sums are `math.fsum`s, so the mean does not depend on the order numpy's kernels would add in."""
     actuation = Actuation(parameters["actuation"])
     wings = Plant(dict(parameters["plant"], wing_model=WING_FLAPPING)).wings
     h = parameters["actuation"]["period"]
     n = max(1, ceil(h / parameters["plant"]["dt_internal"] - 1e-9))
     ticks_per_beat = round(1.0 / (parameters["actuation"]["frequency"] * h))
-    total = np.zeros(6)
+    simpson = [1.0] + [4.0, 2.0] * (n - 1) + [4.0, 1.0]  # Simpson's rule over each internal step: 2n + 1 instants
+    per_tick = []
     for tick in range((settle + beats) * ticks_per_beat):
         u = actuation.voltages(a, tick * h)[0]
-        w = np.array(wings.advance(u, h, n))
-        if tick >= settle * ticks_per_beat:  # Simpson's rule over each internal step
-            total += (w[0:-1:2].sum(0) + 4 * w[1::2].sum(0) + w[2::2].sum(0)) / (6 * n)
-    return total / (beats * ticks_per_beat)
+        wrenches = wings.advance(u, h, n)
+        if tick >= settle * ticks_per_beat:
+            per_tick.append([fsum(c * x for c, x in zip(simpson, column)) for column in zip(*wrenches)])
+    return np.array([fsum(column) for column in zip(*per_tick)]) / (6 * n * beats * ticks_per_beat)
 
 
 def mean_wrench(parameters, a, settle=SETTLE_BEATS, beats=AVERAGE_BEATS):
@@ -61,9 +64,9 @@ def mean_wrench(parameters, a, settle=SETTLE_BEATS, beats=AVERAGE_BEATS):
 def sweeps(actuation, m):
     """{axis: list of commands a}: from the hover trim along each wrench axis, within the limits
     (and for the thrust within THRUST_RANGE)."""
-    M_inv = np.array(actuation.M_inv)
+    M_inv = np.array(lstsq(actuation.M_nom, np.eye(4).tolist()))  # fixed order: the commands are committed
     lo, hi = np.array(actuation.map_min), np.array(actuation.map_max)
-    hover = M_inv @ np.array([m * G, 0.0, 0.0, 0.0])
+    hover = M_inv[:, 0] * (m * G)
     result = {}
     for j, axis in enumerate(AXES):
         d = M_inv[:, j]
@@ -153,9 +156,9 @@ def calibrate(robot, parameters):
     actuation = Actuation(parameters["actuation"])
     commands = {axis: np.array(sweep) for axis, sweep in sweeps(actuation, parameters["plant"]["m"]).items()}
     wrenches = {axis: np.array([mean_wrench(parameters, a) for a in sweep]) for axis, sweep in commands.items()}
-    A = np.concatenate(list(commands.values()))
-    W = np.concatenate(list(wrenches.values()))
-    fitted = np.linalg.lstsq(A, W, rcond=None)[0].T
+    A = np.concatenate(list(commands.values())).tolist()
+    W = np.concatenate(list(wrenches.values())).tolist()
+    fitted = np.array(lstsq(A, W)).T  # fixed order (components/linalg.py): the same map on every machine
     return Calibration(robot, np.array(actuation.M_nom), fitted, commands, wrenches)
 
 
