@@ -1,13 +1,21 @@
-"""Compiles the models' hot modules with Cython. Each stays a plain .py file, the one source: where it
-cannot be compiled it runs interpreted, and either way gives the same flight to the bit
-(tests/test_compiled.py). The project's metadata is in pyproject.toml."""
+"""Lays out the package and compiles the models' hot modules with Cython. The project's metadata is in
+pyproject.toml.
+
+The package is one distinct name, fwmav, over the folders at the top of the repository: a wheel holds
+all that a run needs, the models, the tools, the FMUs' wrappers and examples (fmus/), and the
+parameter sets, calibrations and campaign specs (ssp/). Each compiled module stays a plain .py file,
+the one source: where it cannot be compiled it runs interpreted, and either way gives the same
+flight to the bit (tests/test_compiled.py)."""
 
 import os
 import shutil
+import subprocess
 from pathlib import Path
 
 from Cython.Build import cythonize
 from setuptools import Extension, setup
+from setuptools.command.build_py import build_py
+from setuptools.command.sdist import sdist
 
 COMPILED = ("air", "quaternion", "drive", "wings", "plant", "actuation", "mocap", "controller")
 MASTER = "exchange"  # tools/cosim/exchange.py: the master's inner loop, its FMI calls straight to the FMUs
@@ -20,7 +28,50 @@ INCLUDE = Path("build/include")
 for name in (MASTER, RECORDER):
     shutil.copy2(f"tools/cosim/{name}.pxd", INCLUDE / f"fwmav/tools/cosim/{name}.pxd")  # its time: no rebuild
 
+FOLDERS = {"components": "fwmav.components", "tools": "fwmav.tools", "fmus": "fwmav.fmus", "ssp": "fwmav.ssp"}
+DATA = ("*.pxd", "*.md", "*.ssd", "*.ssv", "*.toml", "commit.txt")  # the files besides the .py modules
+COMMIT_FILE = "tools/commit.txt"  # the commit a wheel or an sdist was built from (`fwmav --version`)
+
+
+def commit() -> str:
+    """This checkout's commit (with -dirty if it has changes), or the one its sdist recorded."""
+    if Path(".git").exists():
+        try:
+            describe = ["git", "describe", "--always", "--dirty", "--abbrev=12"]
+            return subprocess.run(describe, capture_output=True, text=True, check=True).stdout.strip()
+        except (OSError, subprocess.CalledProcessError):
+            return "unknown"
+    return Path(COMMIT_FILE).read_text().strip() if Path(COMMIT_FILE).is_file() else "unknown"
+
+
+class BuildPy(build_py):
+    def run(self):
+        super().run()
+        if not self.editable_mode:  # an editable install asks git at run time
+            Path(self.build_lib, "fwmav", COMMIT_FILE).write_text(commit() + "\n")
+
+
+class Sdist(sdist):
+    def make_release_tree(self, base_dir, files):
+        super().make_release_tree(base_dir, files)
+        Path(base_dir, COMMIT_FILE).write_text(commit() + "\n")
+
+
+def packages() -> list[str]:
+    """Every folder under FOLDERS as a package: setuptools ships data files as a package's."""
+    return [
+        ".".join([package, *path.relative_to(folder).parts])
+        for folder, package in FOLDERS.items()
+        for path in sorted({Path(folder), *Path(folder).rglob("*")})
+        if path.is_dir() and path.name != "__pycache__"
+    ]
+
+
 setup(
+    package_dir={package: folder for folder, package in FOLDERS.items()},
+    packages=packages(),
+    package_data={package: list(DATA) for package in packages()},
+    cmdclass={"build_py": BuildPy, "sdist": Sdist},
     ext_modules=cythonize(
         [
             # no fused multiply-add, which some targets' defaults allow: CPython's floats round every operation

@@ -2,6 +2,7 @@
 
 import argparse
 import json
+import subprocess
 import sys
 from pathlib import Path
 
@@ -22,6 +23,31 @@ from fwmav.tools.experiments.resultfolder import FolderError
 from fwmav.tools.experiments.run import OUTPUTS, RunError, build_all, exit_code, parse_overrides, run
 from fwmav.tools.experiments.scenarios import HOVERS, SCENARIOS
 from fwmav.tools.ssp import SspError
+
+
+def version() -> str:
+    """'fwmav 0.1.0 (commit 23927df1a2b3)': the installed version and the commit it was built from."""
+    from importlib.metadata import version as installed
+
+    from fwmav.components import CHECKOUT
+
+    if CHECKOUT:  # the checkout's own commit, with -dirty if it has changes
+        try:
+            describe = ["git", "-C", str(ROOT), "describe", "--always", "--dirty", "--abbrev=12"]
+            commit = subprocess.run(describe, capture_output=True, text=True, check=True).stdout.strip()
+        except (OSError, subprocess.CalledProcessError):
+            commit = "unknown (no git)"
+    else:  # setup.py wrote it into the wheel
+        recorded = Path(__file__).with_name("commit.txt")
+        commit = recorded.read_text().strip() if recorded.is_file() else "unknown"
+    return f"fwmav {installed('fwmav')} (commit {commit})"
+
+
+class PrintVersion(argparse.Action):
+    """--version, worked out only when asked (it may run git)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        parser.exit(message=version() + "\n")
 
 
 def build(args) -> int:
@@ -180,6 +206,7 @@ def main(argv: list[str] | None = None) -> int:
     """The `fwmav` command; returns its exit code."""
     parser = argparse.ArgumentParser(prog="fwmav", description=__doc__)
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
+    parser.add_argument("--version", action=PrintVersion, nargs=0, help="print the version and the commit built from")
     # --debug also after the command (`fwmav run X --debug`); SUPPRESS keeps the one given before it
     debug = argparse.ArgumentParser(add_help=False)
     debug.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show tracebacks")

@@ -1,0 +1,106 @@
+"""The package as a user installs it: `python -m build` gives an sdist and a wheel built from it; the
+wheel, installed with the locked hosts environment into a fresh venv (no checkout in sight), builds
+its FMUs and flies from an unrelated folder, writing nothing but there and in --out."""
+
+import json
+import os
+import subprocess
+import sys
+import zipfile
+from importlib.metadata import version
+from pathlib import Path
+
+import pytest
+
+from fwmav.components.registry import REGISTRY
+from fwmav.tools.build import ROOT
+from fwmav.tools.campaign.as_built import shipped_specs
+
+pytestmark = pytest.mark.slow
+HOME_CACHES = {".cache", ".cache/matplotlib", ".config", ".config/matplotlib"}  # matplotlib's font cache
+
+
+def files(folder: Path) -> dict[str, tuple[int, int]]:
+    """{relative path: (size, mtime in ns)} of every file and folder under `folder`."""
+    return {str(p.relative_to(folder)): (p.stat().st_size, p.stat().st_mtime_ns) for p in folder.rglob("*")}
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """(the fresh venv's bin folder, the dist folder) once the wheel is installed there."""
+    top = tmp_path_factory.mktemp("wheel")
+    (top / "tmp").mkdir()
+    quiet = {"capture_output": True, "text": True, "env": dict(os.environ, TMPDIR=str(top / "tmp"))}
+    # no isolated build environment: the locked setuptools and Cython, and no download
+    built = subprocess.run([sys.executable, "-m", "build", "--no-isolation", "--outdir", top / "dist", ROOT], **quiet)
+    assert built.returncode == 0, built.stdout[-2000:] + built.stderr[-2000:]
+    subprocess.run([sys.executable, "-m", "venv", top / "venv"], check=True)
+    pip = [top / "venv/bin/python", "-m", "pip", "install", "-q", "--no-deps"]
+    for args in (["--require-hashes", "-r", ROOT / "tools/lock/hosts.txt"], [*(top / "dist").glob("*.whl")]):
+        done = subprocess.run([*pip, *args], **quiet)
+        assert done.returncode == 0, done.stderr[-2000:]
+    return top / "venv/bin", top / "dist"
+
+
+def test_python_m_build_gives_an_sdist_and_a_wheel_with_all_a_run_needs(installed):
+    _, dist = installed
+    assert len(list(dist.glob("fwmav-*.tar.gz"))) == 1
+    (wheel,) = dist.glob("fwmav-*.whl")
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for part in REGISTRY.values():
+        assert f"fwmav/fmus/{part.fmu}.py" in names
+        assert any(n.startswith(f"fwmav/components/{part.name}.cpython") for n in names), f"{part.name} not compiled"
+    for needed in ("fwmav/fmus/fwmav_slave.py", "fwmav/ssp/SystemStructure.ssd", "fwmav/tools/commit.txt"):
+        assert needed in names
+    for folder in ("ssp/parameters", "ssp/calibration", "ssp/campaigns", "fmus/examples"):
+        shipped = {str(p.relative_to(ROOT)) for p in (ROOT / folder).rglob("*") if p.is_file()}
+        assert {f"fwmav/{p}" for p in shipped} <= names, f"the wheel lacks some of {folder}/"
+
+
+def test_the_installed_wheel_builds_flies_and_writes_only_where_it_is_told(installed, tmp_path):
+    bin_folder, _ = installed
+    work, home, tmp = tmp_path / "work", tmp_path / "home", tmp_path / "tmp"
+    for folder in (work, home, tmp):
+        folder.mkdir()
+    site = bin_folder.parent / "lib"
+    before = files(site)
+    env = dict(os.environ, PATH=f"{bin_folder}{os.pathsep}{os.environ['PATH']}", HOME=str(home), TMPDIR=str(tmp))
+    env.pop("PYTHONPATH", None)
+
+    def fwmav(*argv):
+        done = subprocess.run(["fwmav", *argv], cwd=work, env=env, capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, f"fwmav {' '.join(argv)}: {done.stderr[-2000:]}"
+        return done.stdout
+
+    describe = ["git", "-C", ROOT, "describe", "--always", "--dirty", "--abbrev=12"]
+    commit = subprocess.run(describe, capture_output=True, text=True).stdout.strip() or "unknown"
+    assert fwmav("--version").strip() == f"fwmav {version('fwmav')} (commit {commit})"
+    fwmav("build")
+    fmus = sorted(p.name for p in (work / "build/fmus").glob("*.fmu"))
+    assert fmus == sorted(f"{c.fmu}.fmu" for c in REGISTRY.values())
+    fwmav("run", "robobee-hover")
+    assert json.loads((work / "results/robobee-hover/summary.json").read_text())["status"] == "completed"
+    fwmav("run", "quadrotor-hover", "--host", "ecos", "--out", "quadrotor")
+    assert json.loads((work / "quadrotor/summary.json").read_text())["host"] == "ecos"
+    (work / "four.toml").write_text('target = "robobee-hover"\nstop_time = 2.0\nruns = 4\n')
+    fwmav("campaign", "four.toml", "--out", "four")
+    assert json.loads((work / "four/summary.json").read_text())["counts"] == {"completed": 4}
+    fwmav("validate", "--runs", "2", "--out", "validation")
+    assert {p.name for p in (work / "validation").iterdir() if p.is_dir()} == set(shipped_specs())
+
+    assert files(site) == before, "the run wrote into the installed package"
+    assert set(files(home)) <= HOME_CACHES, f"written into HOME: {set(files(home)) - HOME_CACHES}"
+    assert not list(tmp.iterdir()), f"left in TMPDIR: {list(tmp.iterdir())}"
+    assert {p.name for p in work.iterdir()} == {"build", "results", "quadrotor", "four.toml", "four", "validation"}
+
+
+def test_the_wheel_flies_robobee_hover_as_the_checkout_does(installed, tmp_path, build_dir):
+    bin_folder, _ = installed
+    env = dict(os.environ, PATH=f"{bin_folder}{os.pathsep}{os.environ['PATH']}")
+    for where, command in (("wheel", ["fwmav"]), ("checkout", [sys.executable, "-m", "fwmav.tools.cli"])):
+        folder = tmp_path / where
+        folder.mkdir()
+        argv = [*command, "run", "robobee-hover", "--stop-time", "2", "--out", "flight"]
+        argv += ["--build", str(build_dir)] if where == "checkout" else []
+        subprocess.run(argv, cwd=folder, env=env if where == "wheel" else None, check=True, capture_output=True)
+    assert (tmp_path / "wheel/flight/result.csv").read_bytes() == (tmp_path / "checkout/flight/result.csv").read_bytes()
