@@ -85,3 +85,7 @@ def wait_for_runs():
         raise AssertionError(f"{store}: fewer than {count} runs after {timeout} s")
 
     return wait
+
+
+def pytest_addoption(parser):
+    parser.addoption("--write-golden", action="store_true", help="write tests/golden/ anew (tests/test_golden.py)")
