@@ -14,9 +14,10 @@ import pytest
 
 from fwmav.components.registry import REGISTRY
 from fwmav.tools.build import ROOT
-from fwmav.tools.campaign.as_built import shipped_specs
+from fwmav.tools.campaign.as_built import POPULATIONS
 
 pytestmark = pytest.mark.slow
+POPULATION = next(iter(POPULATIONS))
 HOME_CACHES = {".cache", ".cache/matplotlib", ".config", ".config/matplotlib"}  # matplotlib's font cache
 
 
@@ -85,8 +86,11 @@ def test_the_installed_wheel_builds_flies_and_writes_only_where_it_is_told(insta
     (work / "four.toml").write_text('target = "robobee-hover"\nstop_time = 2.0\nruns = 4\n')
     fwmav("campaign", "four.toml", "--out", "four")
     assert json.loads((work / "four/summary.json").read_text())["counts"] == {"completed": 4}
-    fwmav("validate", "--runs", "2", "--out", "validation")
-    assert {p.name for p in (work / "validation").iterdir() if p.is_dir()} == set(shipped_specs())
+    # one population of the six: `validate --runs 2` flies 62 flights (2 min), and what the wheel must
+    # hold for the others, their specs, is checked above
+    fwmav("validate", "--runs", "2", "--only", POPULATION, "--out", "validation")
+    assert (work / "validation/validation.md").is_file()
+    assert {p.name for p in (work / "validation").iterdir() if p.is_dir()} == {POPULATION}
 
     assert files(site) == before, "the run wrote into the installed package"
     assert set(files(home)) <= HOME_CACHES, f"written into HOME: {set(files(home)) - HOME_CACHES}"

@@ -47,7 +47,8 @@ class PrintVersion(argparse.Action):
     """--version, worked out only when asked (it may run git)."""
 
     def __call__(self, parser, namespace, values, option_string=None):
-        parser.exit(message=version() + "\n")
+        print(version())
+        parser.exit()
 
 
 def build(args) -> int:
