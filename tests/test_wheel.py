@@ -28,7 +28,9 @@ def files(folder: Path) -> dict[str, tuple[int, int]]:
 
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory):
-    """(the fresh venv's bin folder, the dist folder) once the wheel is installed there."""
+    """(the fresh venv's bin folder, the dist folder, the commit built from) once the wheel is installed there."""
+    describe = ["git", "-C", ROOT, "describe", "--always", "--dirty", "--abbrev=12"]
+    commit = subprocess.run(describe, capture_output=True, text=True).stdout.strip() or "unknown"
     top = tmp_path_factory.mktemp("wheel")
     (top / "tmp").mkdir()
     quiet = {"capture_output": True, "text": True, "env": dict(os.environ, TMPDIR=str(top / "tmp"))}
@@ -40,11 +42,11 @@ def installed(tmp_path_factory):
     for args in (["--require-hashes", "-r", ROOT / "tools/lock/hosts.txt"], [*(top / "dist").glob("*.whl")]):
         done = subprocess.run([*pip, *args], **quiet)
         assert done.returncode == 0, done.stderr[-2000:]
-    return top / "venv/bin", top / "dist"
+    return top / "venv/bin", top / "dist", commit
 
 
 def test_python_m_build_gives_an_sdist_and_a_wheel_with_all_a_run_needs(installed):
-    _, dist = installed
+    _, dist, _ = installed
     assert len(list(dist.glob("fwmav-*.tar.gz"))) == 1
     (wheel,) = dist.glob("fwmav-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
@@ -59,7 +61,7 @@ def test_python_m_build_gives_an_sdist_and_a_wheel_with_all_a_run_needs(installe
 
 
 def test_the_installed_wheel_builds_flies_and_writes_only_where_it_is_told(installed, tmp_path):
-    bin_folder, _ = installed
+    bin_folder, _, commit = installed
     work, home, tmp = tmp_path / "work", tmp_path / "home", tmp_path / "tmp"
     for folder in (work, home, tmp):
         folder.mkdir()
@@ -73,8 +75,6 @@ def test_the_installed_wheel_builds_flies_and_writes_only_where_it_is_told(insta
         assert done.returncode == 0, f"fwmav {' '.join(argv)}: {done.stderr[-2000:]}"
         return done.stdout
 
-    describe = ["git", "-C", ROOT, "describe", "--always", "--dirty", "--abbrev=12"]
-    commit = subprocess.run(describe, capture_output=True, text=True).stdout.strip() or "unknown"
     assert fwmav("--version").strip() == f"fwmav {version('fwmav')} (commit {commit})"
     fwmav("build")
     fmus = sorted(p.name for p in (work / "build/fmus").glob("*.fmu"))
@@ -99,7 +99,7 @@ def test_the_installed_wheel_builds_flies_and_writes_only_where_it_is_told(insta
 
 
 def test_the_wheel_flies_robobee_hover_as_the_checkout_does(installed, tmp_path, build_dir):
-    bin_folder, _ = installed
+    bin_folder, _, _ = installed
     env = dict(os.environ, PATH=f"{bin_folder}{os.pathsep}{os.environ['PATH']}")
     for where, command in (("wheel", ["fwmav"]), ("checkout", [sys.executable, "-m", "fwmav.tools.cli"])):
         folder = tmp_path / where

@@ -12,6 +12,8 @@ Only a robot with flapping wings (`Robot.has_wings`) can be calibrated: one with
 nothing to measure, and is refused with a ValueError that names it.
 """
 
+import hashlib
+import json
 from dataclasses import dataclass
 from math import ceil, fsum
 from pathlib import Path
@@ -166,16 +168,36 @@ def calibration_file(robot):
     return CALIBRATION_FOLDER / f"{robot}.ssv"
 
 
-def write_calibration(path, calibration):
-    """The fitted map as the actuation's M_nom, an SSP parameter set named `<robot>-calibrated`."""
+def digest(parameters: dict) -> str:
+    """'sha256:...' of a parameter set {component: {parameter: value}}: what a calibration was fitted to."""
+    return "sha256:" + hashlib.sha256(json.dumps(parameters, sort_keys=True).encode()).hexdigest()
+
+
+def write_calibration(path, calibration, parameters):
+    """The map fitted to `parameters` as the actuation's M_nom, an SSP parameter set named
+    `<robot>-calibrated` that records the digest of what it was fitted to."""
     declared = [p for p in actuation_component.PARAMETERS if p.name.startswith("M_nom")]
-    write_parameter_set(path, f"{calibration.robot}-calibrated", declared, matrix_values(calibration.fitted, "M_nom"))
+    values = matrix_values(calibration.fitted, "M_nom")
+    name, robot = f"{calibration.robot}-calibrated", calibration.robot
+    write_parameter_set(path, name, declared, values, robot, digest(parameters))
 
 
-def calibrated_map(robot):
-    """{M_nom11: .., M_nom44: ..} from the committed calibration of `robot` (ssp/calibration/)."""
-    values = read_parameter_set(calibration_file(robot)).values
-    return {name: value for name, (_, value) in values.items()}
+_FITTED: dict[str, dict[str, float]] = {}  # {digest: map}: calibrations fitted in this process
+
+
+def calibrated_map(robot: str) -> dict[str, float]:
+    """{M_nom11: .., M_nom44: ..} fitted to `robot`'s flapping parameter set as the code gives it now:
+    the committed calibration (ssp/calibration/) where it was fitted to that set, else a fit made
+    here (a second or so; python -m fwmav.tools.ssp.generate commits it), so that a changed robot
+    never flies the map of its old parameters."""
+    parameters = with_flapping_wings(ROBOTS[robot].parameters())
+    key = digest(parameters)
+    path = calibration_file(robot)
+    if path.is_file() and (committed := read_parameter_set(path)).fitted_to == key:
+        return {name: value for name, (_, value) in committed.values.items()}
+    if key not in _FITTED:
+        _FITTED[key] = matrix_values(calibrate(robot, parameters).fitted, "M_nom")
+    return dict(_FITTED[key])
 
 
 def main(robot, out, overrides=None):
@@ -197,7 +219,7 @@ def main(robot, out, overrides=None):
     calibration = calibrate(robot, parameters)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    write_calibration(out / "actuation.ssv", calibration)
+    write_calibration(out / "actuation.ssv", calibration, parameters)
     (out / "report.txt").write_text(calibration.report() + "\n")
     print(calibration.report())
     print(

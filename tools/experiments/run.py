@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fwmav.components import CHECKOUT
 from fwmav.components.registry import REGISTRY, shared_parameters
 from fwmav.components.rig import defaults
 from fwmav.tools.analysis.metrics import NEEDED, STATUS_FELL, STATUS_GROUNDED, FlightFigures, summarize
@@ -44,11 +45,11 @@ from fwmav.tools.experiments.replace import (
     parameter_kind,
 )
 from fwmav.tools.experiments.resultfolder import ResultFolder
-from fwmav.tools.experiments.scenarios import SCENARIOS
+from fwmav.tools.experiments.scenarios import SCENARIOS, write_system
 from fwmav.tools.ssp import SspError
 from fwmav.tools.ssp.archive import extract_fmu, file_sha256, is_replaced, repack, replace_fmus
 from fwmav.tools.ssp.structure import open_system
-from fwmav.tools.ssp.write import pack_archive
+from fwmav.tools.ssp.write import differences, pack_archive
 
 STOP_SIGNALS = ("controller.safety_cutoff",)
 EXIT_CODES = {
@@ -60,6 +61,7 @@ EXIT_CODES = {
     STATUS_OVERRUN: 6,
 }
 SOURCES = [ROOT / "components", ROOT / "fmus", ROOT / "ssp"]
+SYSTEM = "system"  # in the build folder: the .ssd and the parameter sets the archives are packed from
 UNZIPPED = "unzipped"  # in the build folder: each FMU extracted once, unzipped/<sha256 of the FMU>/
 OUTPUTS = ("result.csv", "summary.json", "figure.png", "wingbeats.png", FLOWN, "timing.png")
 
@@ -70,7 +72,9 @@ class RunError(Exception):
 
 def build_all(out):
     """Build one FMU per registered component, one .ssp archive per scenario and the example FMUs
-    (`examples/`, your own parts' stand-ins) into `out`."""
+    (`examples/`, your own parts' stand-ins) into `out`. The archives are packed from the parameter
+    sets as the code gives them now (`out/system/`), never from a stale `ssp/`: in a checkout whose
+    `ssp/` differs, a note says which command brings it in step for other hosts."""
     if not str(out).strip():
         raise RunError("--out '': give the folder to build in")
     out = Path(out)
@@ -78,14 +82,18 @@ def build_all(out):
     build_examples(out)
     for component in REGISTRY.values():  # extracted once per build, for the runs of its own archives
         _extract_once(fmus[component.fmu], out / UNZIPPED)
+    system = out / SYSTEM
+    write_system(system, out / "fmus")
     for scenario in SCENARIOS.values():
-        pack_archive(
-            out / "ssp" / f"{scenario.name}.ssp",
-            ROOT / "ssp",
-            out / "fmus",
-            scenario.name,
-            scenario.parameters(),
-            scenario.stop_time,
+        archive = out / "ssp" / f"{scenario.name}.ssp"
+        pack_archive(archive, system, out / "fmus", scenario.name, scenario.parameters(), scenario.stop_time)
+    stale = differences(ROOT / "ssp", system, (".ssd", ".ssv")) if CHECKOUT else []
+    stale = [path for path in stale if not path.startswith("calibration")]  # the build writes none
+    if stale:
+        print(
+            f"fwmav: note: ssp/ is older than the code ({len(stale)} files, first ssp/{stale[0]}): the archives fly "
+            f"the code's values; python -m fwmav.tools.ssp.generate writes them into ssp/ for other hosts",
+            file=sys.stderr,
         )
     return fmus
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 from fwmav.components.robots import ROBOTS, with_flapping_wings
 from fwmav.tools.experiments.calibrate import calibrated_map
+from fwmav.tools.ssp.write import write_ssp_folder
 
 
 @dataclass(frozen=True)
@@ -123,6 +124,7 @@ SCENARIOS = {
 }
 SCENARIOS.update({f.name: f for f in flapping_variants(list(SCENARIOS.values()))})
 HOVERS = ("robobee-hover", "beeplus-hover", "quadrotor-hover")  # the three robots' hovers: fwmav plot
+DEFAULT_SET = "robobee-hover"  # the parameter set SystemStructure.ssd binds
 
 
 def set_robots():
@@ -136,3 +138,9 @@ def parameter_sets():
         **{name: robot.parameters() for name, robot in ROBOTS.items()},
         **{name: s.parameters() for name, s in SCENARIOS.items()},
     }
+
+
+def write_system(folder, fmu_dir):
+    """SystemStructure.ssd and every parameter set, as the code gives them now, into `folder`
+    (`ssp/` for other hosts; a build folder, whose archives are packed from it)."""
+    write_ssp_folder(folder, fmu_dir, parameter_sets(), DEFAULT_SET, SCENARIOS[DEFAULT_SET].stop_time, set_robots())

@@ -10,7 +10,6 @@ scenarios' parameter sets fly with them.
 """
 
 import argparse
-import filecmp
 import sys
 import tempfile
 from pathlib import Path
@@ -20,12 +19,11 @@ from fwmav.tools.build import ROOT, build_fmus
 from fwmav.tools.campaign import as_built, failure
 from fwmav.tools.campaign.thrust_margin import spec_text as thrust_margin_spec
 from fwmav.tools.experiments.calibrate import calibrate, write_calibration
-from fwmav.tools.experiments.scenarios import SCENARIOS, parameter_sets, set_robots
+from fwmav.tools.experiments.scenarios import write_system
 
-from .write import write_ssp_folder
+from .write import differences
 
 SSP_FOLDER = ROOT / "ssp"
-DEFAULT_SET = "robobee-hover"
 
 
 def generate(folder, fmu_dir):
@@ -37,22 +35,9 @@ def generate(folder, fmu_dir):
     for name, text in {**as_built.shipped_specs(), "beeplus-failure": failure.spec_text()}.items():
         (campaigns / f"{name}.toml").write_text(text)
     for robot, entry in winged_robots().items():
-        calibration = calibrate(robot, with_flapping_wings(entry.parameters()))
-        write_calibration(Path(folder) / "calibration" / f"{robot}.ssv", calibration)
-    write_ssp_folder(folder, fmu_dir, parameter_sets(), DEFAULT_SET, SCENARIOS[DEFAULT_SET].stop_time, set_robots())
-
-
-def differences(folder_a, folder_b):
-    """Relative paths of the .ssd/.ssv/.toml files that differ between two folders (or exist in one)."""
-
-    def files(folder):
-        return {p.relative_to(folder) for p in Path(folder).rglob("*") if p.suffix in (".ssd", ".ssv", ".toml")}
-
-    a, b = files(folder_a), files(folder_b)
-    return sorted(
-        str(p)
-        for p in (a ^ b) | {p for p in a & b if not filecmp.cmp(Path(folder_a) / p, Path(folder_b) / p, shallow=False)}
-    )
+        parameters = with_flapping_wings(entry.parameters())
+        write_calibration(Path(folder) / "calibration" / f"{robot}.ssv", calibrate(robot, parameters), parameters)
+    write_system(folder, fmu_dir)
 
 
 def main(argv=None):

@@ -159,6 +159,7 @@ class ParameterSet(NamedTuple):
     name: str | None
     values: dict  # {parameter: (type, value)}
     robot: str | None  # the robot it describes (the fwmav annotation), if it names one
+    fitted_to: str | None = None  # a calibration's: the digest of the robot's parameters it was fitted to
 
 
 def read_parameter_set(path, label=None) -> ParameterSet:
@@ -189,7 +190,9 @@ def read_parameter_set(path, label=None) -> ParameterSet:
             raise SspError(f"{where}: parameter {shown(name)}: {text!r} is not a valid {kind}")
         values[name] = (kind, value)
     robot = root.find(f"ssv:Annotations/ssc:Annotation[@type='{ROBOT_ANNOTATION}']/fwmav:Robot", NS)
-    return ParameterSet(root.get("name"), values, None if robot is None else robot.get("name"))
+    if robot is None:
+        return ParameterSet(root.get("name"), values, None)
+    return ParameterSet(root.get("name"), values, robot.get("name"), robot.get("fittedTo"))
 
 
 def open_system(path, workdir):

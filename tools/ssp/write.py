@@ -1,5 +1,6 @@
 """Writing the rig's SSP files: the system structure, the parameter sets, self-contained archives."""
 
+import filecmp
 import os
 import zipfile
 from pathlib import Path
@@ -11,15 +12,16 @@ from fwmav.components.registry import CONNECTIONS, REGISTRY, complete
 from . import NS, ROBOT_ANNOTATION, q, ssv_path
 
 
-def write_parameter_set(path, set_name, declared, values, robot=None):
-    """One component's parameter values as an .ssv file, naming the robot they describe if given."""
+def write_parameter_set(path, set_name, declared, values, robot=None, fitted_to=None):
+    """One component's parameter values as an .ssv file, naming the robot they describe if given
+    (and the digest of the robot's parameters they were fitted to, for a calibration)."""
     kinds = [(p.name, "Integer" if p.integer else "Real", values[p.name]) for p in declared]
-    _write(parameter_set(set_name, kinds, robot), path)
+    _write(parameter_set(set_name, kinds, robot, fitted_to), path)
 
 
-def parameter_set(set_name, values, robot=None):
+def parameter_set(set_name, values, robot=None, fitted_to=None):
     """An ssv:ParameterSet of values [(parameter, "Real" or "Integer", value)], naming the robot
-    they describe if given."""
+    they describe if given, and what they were fitted to."""
     root = ET.Element(q("ssv", "ParameterSet"), version="1.0", name=set_name)
     parameters = ET.SubElement(root, q("ssv", "Parameters"))
     for name, kind, value in values:
@@ -28,7 +30,9 @@ def parameter_set(set_name, values, robot=None):
     if robot is not None:
         annotations = ET.SubElement(root, q("ssv", "Annotations"))
         annotation = ET.SubElement(annotations, q("ssc", "Annotation"), type=ROBOT_ANNOTATION)
-        ET.SubElement(annotation, q("fwmav", "Robot"), name=robot)
+        described = ET.SubElement(annotation, q("fwmav", "Robot"), name=robot)
+        if fitted_to is not None:
+            described.set("fittedTo", fitted_to)
     return root
 
 
@@ -121,3 +125,16 @@ def pack_archive(archive, ssp_folder, fmu_dir, parameter_set, parameters, stop_t
             z.write(ssp_folder / ssv_path(parameter_set, name), ssv_path(parameter_set, name))
             z.write(Path(fmu_dir) / f"{identifier}.fmu", f"resources/{identifier}.fmu")
     os.replace(writing, archive)
+
+
+def differences(folder_a, folder_b, suffixes=(".ssd", ".ssv", ".toml")) -> list[str]:
+    """Relative paths of the files of those suffixes that differ between two folders (or exist in one)."""
+
+    def files(folder):
+        return {p.relative_to(folder) for p in Path(folder).rglob("*") if p.suffix in suffixes}
+
+    a, b = files(folder_a), files(folder_b)
+    return sorted(
+        str(p)
+        for p in (a ^ b) | {p for p in a & b if not filecmp.cmp(Path(folder_a) / p, Path(folder_b) / p, shallow=False)}
+    )
