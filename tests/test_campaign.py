@@ -18,6 +18,7 @@ import psutil
 import pyarrow.parquet as pq
 import pytest
 
+from fwmav.components.registry import REGISTRY
 from fwmav.tools.build import ROOT
 from fwmav.tools.campaign.execute import campaign, check_runs
 from fwmav.tools.campaign.spec import MAX_RUNS, ROW_FIELDS, parse_spec, read_spec
@@ -361,7 +362,8 @@ def test_a_reset_rig_flies_as_a_fresh_one_to_the_bit(tmp_path, build_dir):
     with Master(system, tmp_path / "b") as master:
         master.fly(0.5, overrides={"mocap.seed": 9, "plant.m": 8e-5})
         again = master.fly(0.5, overrides={"mocap.seed": 5})
-    assert np.array_equal(fresh.data, again.data) and fresh.data.shape == again.data.shape == (1001, 47)
+    columns = 1 + sum(len(c.outputs) for c in REGISTRY.values())  # time, then every registered output
+    assert np.array_equal(fresh.data, again.data) and fresh.data.shape == again.data.shape == (1001, columns)
 
 
 # -- the same table, whatever flies it ----------------------------------------------------

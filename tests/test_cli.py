@@ -10,11 +10,13 @@ from pathlib import Path
 
 import pytest
 
+from fwmav.components.registry import REGISTRY
 from fwmav.components.robots import bee_plus
 from fwmav.tools.campaign.thrust_margin import overrides_for
 from fwmav.tools.cli import main
 from fwmav.tools.cosim.master import MasterError
 from fwmav.tools.experiments.run import EXIT_CODES, RunError, _extract_once, run
+from fwmav.tools.experiments.scenarios import SCENARIOS
 from fwmav.tools.ssp.archive import file_sha256
 from fwmav.tools.ssp.structure import read_parameter_set
 
@@ -37,10 +39,10 @@ def rebuilt(build_dir, tmp_path, edit):
     return target
 
 
-def test_list_names_the_three_scenarios(capsys):
+def test_list_names_every_scenario(capsys):
     assert main(["list"]) == 0
-    out = capsys.readouterr().out
-    assert all(name in out for name in ("robobee-hover", "beeplus-altitude", "beeplus-hover"))
+    listed = [line.split()[0] for line in capsys.readouterr().out.splitlines() if line.strip()]
+    assert listed == list(SCENARIOS)
 
 
 def test_unknown_scenario(capsys):
@@ -112,11 +114,8 @@ def test_debug_shows_the_traceback_before_or_after_the_command(argv):
 def test_build_writes_the_fmus_and_archives(tmp_path, capsys):
     assert main(["build", "--out", str(tmp_path)]) == 0
     names = sorted(p.name for p in (tmp_path / "fmus").iterdir())
-    assert names == ["Actuation.fmu", "Controller.fmu", "Mocap.fmu", "Plant.fmu"]
-    flights = ["beeplus-altitude", "beeplus-hover", "robobee-hover"]
-    assert sorted(p.name for p in (tmp_path / "ssp").iterdir()) == sorted(
-        [*(f"{name}{level}.ssp" for name in flights for level in ("", "-flapping")), "quadrotor-hover.ssp"]
-    )
+    assert names == sorted(f"{c.fmu}.fmu" for c in REGISTRY.values())  # one per registered component
+    assert sorted(p.name for p in (tmp_path / "ssp").iterdir()) == sorted(f"{name}.ssp" for name in SCENARIOS)
     shutil.rmtree(tmp_path)
 
 

@@ -73,7 +73,8 @@ def test_the_compiled_csv_lines_are_savetxts_to_the_byte_and_read_back_to_the_bi
     flown = np.loadtxt(tmp_path / "result.csv", delimiter=",", skiprows=1)
     read_only = flown.copy()
     read_only.flags.writeable = False
-    widest = [np.full((2000, 47), -1.2345678901234567e-308), np.full((100, 3), -0.00012345678901234567)]
+    width = 1 + sum(len(c.outputs) for c in REGISTRY.values())  # a rig's row: time, then every output
+    widest = [np.full((2000, width), -1.2345678901234567e-308), np.full((100, 3), -0.00012345678901234567)]
     tables = [bits.view(np.float64), np.array(special).reshape(-1, 3), *widest, flown, flown[:, ::3], read_only]
     for rows in (*tables, flown[:, 0], flown.astype(np.float32), np.empty((0, 5)), np.empty((3, 0))):
         text = io.StringIO()

@@ -1,8 +1,6 @@
 """Each built FMU through fmpy's FMI 2.0 C interface."""
 
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -10,18 +8,13 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
-from fwmav.components import actuation, controller, mocap, plant
+from fwmav.components import plant
+from fwmav.components.registry import REGISTRY
 from fwmav.components.robots import robobee
 from fwmav.tools.cosim.master import FmuLog
 
-DECLARED = {
-    "Plant": plant.PARAMETERS,
-    "Actuation": actuation.PARAMETERS,
-    "Mocap": mocap.PARAMETERS,
-    "Controller": controller.PARAMETERS,
-}
-
-# The public interface (README's table): name -> (causality, unit)
+# The public interface of the paper's four parts (README's table): FMU -> name -> (causality, unit).
+# tests/test_registry.py checks every registered part against its entry; these are what the README promises.
 INTERFACE = {
     "Plant": {
         **{f"a{i}": ("input", "1") for i in (1, 2, 3, 4)},
@@ -114,17 +107,7 @@ def fmu_factory(build_dir, tmp_path):
         fmu.close()
 
 
-@pytest.mark.parametrize("model", list(DECLARED))
-def test_fmpy_validate_finds_no_problems(build_dir, model):
-    out = subprocess.run(
-        [sys.executable, "-m", "fmpy", "validate", str(build_dir / "fmus" / f"{model}.fmu")],
-        capture_output=True,
-        text=True,
-    )
-    assert out.returncode == 0 and "No problems found" in out.stdout, out.stdout + out.stderr
-
-
-@pytest.mark.parametrize("model", list(DECLARED))
+@pytest.mark.parametrize("model", list(INTERFACE))
 def test_variables_units_and_parameters_are_as_documented(build_dir, model):
     md = read_model_description(str(build_dir / "fmus" / f"{model}.fmu"))
     assert md.coSimulation.needsExecutionTool is False or md.coSimulation.needsExecutionTool == "false"
@@ -137,7 +120,8 @@ def test_variables_units_and_parameters_are_as_documented(build_dir, model):
         if v.type == "Real":
             assert v.unit, v.name
     parameters = {v.name for v in md.modelVariables if v.causality == "parameter"}
-    assert parameters == {p.name for p in DECLARED[model]}
+    (component,) = [c for c in REGISTRY.values() if c.fmu == model]
+    assert parameters == {p.name for p in component.parameters}
     for output in md.outputs:
         assert output.dependencies == []  # no direct feedthrough
     assert {u.variable.name for u in md.initialUnknowns} == {

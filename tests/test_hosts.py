@@ -22,6 +22,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import Parameter, ParameterSet
 
+from fwmav.components.registry import REGISTRY
 from fwmav.tools.analysis.compare import compare, load_result
 from fwmav.tools.cli import main
 from fwmav.tools.cosim.environment import environment_lines
@@ -309,7 +310,7 @@ def initialised(build_dir, model):
 def test_compare_passes_identical_folders_and_fails_a_difference_above_the_tolerance(ours, tmp_path, capsys):
     folder = ours["robobee-hover"]
     assert main(["compare", str(folder), str(folder)]) == 0
-    assert "46 variables" in capsys.readouterr().out
+    assert f"{sum(len(c.outputs) for c in REGISTRY.values())} variables" in capsys.readouterr().out  # every output
     changed = tmp_path / "changed"
     changed.mkdir()
     lines = (folder / "result.csv").read_text().splitlines()

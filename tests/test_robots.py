@@ -11,12 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fwmav.components import actuation, controller, mocap, plant
+from fwmav.components import plant
 from fwmav.components.actuation import Actuation
-from fwmav.components.controller import Controller
-from fwmav.components.mocap import MotionCapture
 from fwmav.components.parameters import check
 from fwmav.components.plant import WING_AVERAGED, WING_FLAPPING, G, Plant
+from fwmav.components.registry import REGISTRY, complete
 from fwmav.components.robots import (
     DRIVES,
     FLIGHT,
@@ -39,22 +38,17 @@ from fwmav.tools.experiments import calibrate
 from fwmav.tools.experiments.scenarios import SCENARIOS, Scenario, flapping, flapping_variants, parameter_sets
 
 ROOT = Path(__file__).resolve().parent.parent
-COMPONENTS = {
-    "plant": (plant.PARAMETERS, Plant),
-    "actuation": (actuation.PARAMETERS, Actuation),
-    "mocap": (mocap.PARAMETERS, MotionCapture),
-    "controller": (controller.PARAMETERS, Controller),
-}
 WING_NAMES = {p.name for p in plant.PARAMETERS} & set(NO_WINGS)
 
 
 def assert_complete_and_valid(parameters):
-    """Exactly the four components, each passing its declarations' check and building its model
-    (whose constructor adds the cross-checks: an invertible map, a_min <= a_max, wing signs)."""
-    assert set(parameters) == set(COMPONENTS)
-    for name, (declared, model) in COMPONENTS.items():
-        check(declared, parameters[name])
-        model(parameters[name])
+    """Registered components only, and with their defaults every registered component, each passing
+    its declarations' check and building its model (whose constructor adds the cross-checks: an
+    invertible map, a_min <= a_max, wing signs)."""
+    assert set(parameters) <= set(REGISTRY)
+    for name, values in complete(parameters).items():
+        check(REGISTRY[name].parameters, values)
+        REGISTRY[name].build(values)
 
 
 # ---- the contract every registered robot keeps --------------------------------------------------
@@ -87,12 +81,12 @@ def test_registered_robot_keeps_the_contract(name):
 
 
 def test_the_paper_robots_are_registered_and_keep_their_functions():
-    assert list(ROBOTS) == ["robobee", "beeplus", "quadrotor"]
+    assert list(ROBOTS)[:2] == ["robobee", "beeplus"] and "quadrotor" in ROBOTS  # the paper's two first
     assert ROBOTS["robobee"].drive == "bimorphs" and ROBOTS["beeplus"].drive == "unimorphs"
     assert ROBOTS["quadrotor"].drive == "rotors" and not ROBOTS["quadrotor"].has_wings
     assert robobee() == ROBOTS["robobee"]() == ROBOTS["robobee"].parameters()
     assert bee_plus() == ROBOTS["beeplus"]()
-    assert set(winged_robots()) == {"robobee", "beeplus"}
+    assert set(winged_robots()) == {name for name, robot in ROBOTS.items() if robot.winged} >= {"robobee", "beeplus"}
 
 
 def test_flapping_variants_exist_exactly_for_robots_with_wings():

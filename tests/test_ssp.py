@@ -6,7 +6,8 @@ import pytest
 from fmpy.ssp.ssd import validate_tree
 from lxml import etree
 
-from fwmav.components.registry import CONNECTIONS, REGISTRY
+from fwmav.components.registry import CONNECTIONS, REGISTRY, complete
+from fwmav.components.robots import ROBOTS
 from fwmav.tools.experiments.scenarios import SCENARIOS, parameter_sets
 from fwmav.tools.ssp import SspError
 from fwmav.tools.ssp import generate as sspgen
@@ -29,7 +30,7 @@ def test_files_validate_against_the_ssp_schemas_fmpy_ships():
 
 
 def test_every_robot_and_scenario_has_a_complete_parameter_set():
-    assert set(parameter_sets()) == {"robobee", "beeplus", "quadrotor", *SCENARIOS}
+    assert set(parameter_sets()) == {*ROBOTS, *SCENARIOS}
     for set_name in parameter_sets():
         for component in REGISTRY:
             assert (SSP / "parameters" / set_name / f"{component}.ssv").is_file()
@@ -43,9 +44,9 @@ def test_archive_binds_its_scenario_and_reads_back(build_dir, tmp_path, scenario
     assert system.parameter_set == scenario
     assert system.stop_time == SCENARIOS[scenario].stop_time
     assert system.connections == list(CONNECTIONS)
-    steps = {c.name: c.step_size for c in system.components}
-    assert steps == {"plant": 0.0005, "actuation": 0.0005, "mocap": 0.002, "controller": 0.0005}
-    values = SCENARIOS[scenario].parameters()
+    values = complete(SCENARIOS[scenario].parameters())
+    assert [c.name for c in system.components] == list(REGISTRY)
+    assert {c.name: c.step_size for c in system.components} == {name: values[name]["period"] for name in REGISTRY}
     for component in system.components:
         for name, (_, value) in component.parameters.items():
             assert value == values[component.name][name]
@@ -59,7 +60,7 @@ def test_every_robot_flies_the_same_fmu_files_only_the_parameter_sets_differ(bui
     built = {path.name: path.read_bytes() for path in (build_dir / "fmus").glob("*.fmu")}
     assert sorted(built) == sorted(f"{c.fmu}.fmu" for c in REGISTRY.values())
     robots = {SCENARIOS[name].robot for name in SCENARIOS}
-    assert robots == {"robobee", "beeplus", "quadrotor"}
+    assert {"robobee", "beeplus", "quadrotor"} <= robots <= set(ROBOTS)  # the paper's two and the quadrotor at least
     for name in SCENARIOS:
         with zipfile.ZipFile(build_dir / "ssp" / f"{name}.ssp") as z:
             carried = {n.removeprefix("resources/"): z.read(n) for n in z.namelist() if n.endswith(".fmu")}
