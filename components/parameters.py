@@ -33,6 +33,13 @@ BASE_UNITS = {
 }
 
 
+def same_dimension(unit: str, exponents: dict[str, int]) -> bool:
+    """Whether a unit of BASE_UNITS has these exponents of the SI base units ({"m": 1, "s": -1} for
+    "m/s", {} for "1"): the one comparison of units, for a connection in the registry and for an
+    FMU in place of ours (`--fmu`)."""
+    return BASE_UNITS.get(unit) == exponents
+
+
 @dataclass(frozen=True)
 class Parameter:
     name: str

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
 
-from .parameters import Parameter
+from .parameters import BASE_UNITS, Parameter, same_dimension
 
 
 class Model(Protocol):
@@ -54,9 +54,40 @@ class Component:
     sources: tuple[Path, ...] = ()  # files its FMU bundles besides fwmav.components and the wrapper base
     wrapper: Path | None = None  # its pythonfmu script, if not fmus/<fmu>.py
 
+    def __post_init__(self):
+        """Refuse, naming the part and the variable, a name used twice (its FMU's variables share one
+        namespace) and a unit that is missing or not in BASE_UNITS."""
+        kinds = {}
+        for kind, variables in (("parameter", self.parameters), ("input", self.inputs), ("output", self.outputs)):
+            for v in variables:
+                if v.name in kinds:
+                    twice = f"by {_a(kinds[v.name])} and {_a(kind)}"
+                    raise ValueError(f"component {self.name}: the name {v.name!r} is used twice, {twice}")
+                kinds[v.name] = kind
+                if v.unit not in BASE_UNITS:
+                    what = "has no unit" if not v.unit else f"has the unit {v.unit!r}, which is not in BASE_UNITS"
+                    raise ValueError(f"component {self.name}: {kind} {v.name} {what} ({', '.join(BASE_UNITS)})")
+
     def build(self, values: dict) -> Model:
-        """The model for these parameter values (its constructor checks them: ValueError naming one)."""
-        return self.model(values)
+        """The model for these parameter values (its constructor checks them: ValueError naming one);
+        ValueError if it does not return one value per declared output."""
+        model = self.model(values)
+        self.check_outputs(model.outputs())
+        return model
+
+    def check_outputs(self, outputs: tuple[float, ...]):
+        """ValueError, naming the first output without a value, unless `outputs` has one per declared output."""
+        declared = [p.name for p in self.outputs]
+        if len(outputs) != len(declared):
+            which = f"no value for the output {declared[len(outputs)]}" if len(outputs) < len(declared) else "too many"
+            raise ValueError(
+                f"its model {self.model.__name__} returns {len(outputs)} outputs for the {len(declared)} declared "
+                f"({', '.join(declared)}): {which}"
+            )
+
+
+def _a(kind: str) -> str:
+    return f"{'an' if kind[0] in 'aeiou' else 'a'} {kind}"
 
 
 REGISTRY: dict[str, Component] = {}
@@ -64,11 +95,16 @@ CONNECTIONS: list[tuple[str, str, str, str]] = []  # (from component, output, to
 
 
 def register(component: Component, connections=()) -> Component:
-    """Add a component (and connections to or from it) to the rig."""
+    """Add a component (and connections to or from it) to the rig; a refused connection leaves the
+    registry as it was."""
     if component.name in REGISTRY:
         raise ValueError(f"component {component.name!r} is registered twice")
     REGISTRY[component.name] = component
-    connect(*connections)
+    try:
+        connect(*connections)
+    except ValueError:
+        del REGISTRY[component.name]
+        raise
     return component
 
 
@@ -79,11 +115,32 @@ def unregister(name: str):
 
 
 def connect(*connections):
-    """Wire outputs to inputs: (from component, output, to component, input), each checked."""
+    """Wire outputs to inputs: (from component, output, to component, input). All are checked before
+    any is added: each port exists, and the input's unit has the output's SI exponents."""
     for a, x, b, y in connections:
-        if x not in [p.name for p in REGISTRY[a].outputs] or y not in [p.name for p in REGISTRY[b].inputs]:
-            raise ValueError(f"connection {a}.{x} -> {b}.{y}: no such output or input")
-        CONNECTIONS.append((a, x, b, y))
+        where = f"connection {a}.{x} -> {b}.{y}"
+        output, input = _port(a, x, "output", where), _port(b, y, "input", where)
+        if not same_dimension(input.unit, BASE_UNITS[output.unit]):
+            raise ValueError(
+                f"{where}: incompatible units, output {a}.{x} in {output.unit!r} ({_si(output.unit)}), "
+                f"input {b}.{y} in {input.unit!r} ({_si(input.unit)})"
+            )
+    CONNECTIONS.extend(connections)
+
+
+def _port(component: str, name: str, kind: str, where: str) -> Port:
+    """The registered component's input or output port `name` (kind "input" or "output"), else ValueError."""
+    if component not in REGISTRY:
+        raise ValueError(f"{where}: no component {component!r} is registered ({', '.join(REGISTRY)})")
+    ports = {p.name: p for p in getattr(REGISTRY[component], f"{kind}s")}
+    if name not in ports:
+        raise ValueError(f"{where}: component {component} has no {kind} {name!r} ({kind}s: {', '.join(ports)})")
+    return ports[name]
+
+
+def _si(unit: str) -> str:
+    """A unit's SI exponents, as "kg m2 s-2" ("1" for none)."""
+    return " ".join(f"{k}{'' if e == 1 else e}" for k, e in BASE_UNITS[unit].items()) or "1"
 
 
 def complete(values: dict) -> dict:

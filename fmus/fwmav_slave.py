@@ -132,6 +132,7 @@ class Fmi2Slave(PythonFmuSlave):
         self.outputs = self.declare_ports(self.spec.outputs, Fmi2Causality.output)
         self.input_vrs = list(range(self.inputs.start, self.inputs.stop))
         self.output_vrs = list(range(self.outputs.start, self.outputs.stop))
+        self.n_outputs = len(self.output_vrs)
 
     # -- declaring variables -------------------------------------------------------------
     def _add(self, variable, value):
@@ -187,7 +188,10 @@ class Fmi2Slave(PythonFmuSlave):
         else:
             for ts in self.clock.instants(t, h):
                 model.sample(ts, inputs)
-        self.values[self.outputs] = model.outputs()
+        outputs = model.outputs()
+        if len(outputs) != self.n_outputs:  # else the slice below would shrink `values`, and fmi2GetReal fail
+            self.spec.check_outputs(outputs)
+        self.values[self.outputs] = outputs
 
     # -- FMI ------------------------------------------------------------------------------
     def get_real(self, vrs):

@@ -7,6 +7,9 @@ A component registered here, with no edit anywhere else, is built, written into 
 by the master and by the in-process rig, to the same values.
 """
 
+import json
+import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -16,11 +19,13 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from fwmav.components.registry import CONNECTIONS, REGISTRY, unregister
+from fwmav.components.parameters import Parameter
+from fwmav.components.registry import CONNECTIONS, REGISTRY, Component, Port, register, unregister
 from fwmav.components.rig import defaults
 from fwmav.tools.build import build_fmus
 from fwmav.tools.cosim.inprocess import fly_in_process
 from fwmav.tools.cosim.master import FmuLog, Master
+from fwmav.tools.experiments.run import RunError, run
 from fwmav.tools.experiments.scenarios import SCENARIOS
 from fwmav.tools.ssp.structure import open_system
 from fwmav.tools.ssp.write import pack_archive, write_ssp_folder
@@ -171,9 +176,14 @@ def probe(tmp_path, monkeypatch):
 
 
 @pytest.mark.slow
-def test_a_registered_part_is_built_written_and_flown_with_no_other_edit(probe, tmp_path):
+def test_a_registered_part_is_built_written_and_flown_with_no_other_edit(probe, build_dir, tmp_path):
+    """The rig before the probe, and the probe: nothing else changed (the build, the SSP's components,
+    connections and columns), and the master and the in-process rig fly every column alike."""
+    before = {path.name for path in (build_dir / "fmus").glob("*.fmu")}  # the session's build, without it
     built = build_fmus(tmp_path / "build")
-    assert set(built) == {"Plant", "Actuation", "Mocap", "Controller", "Probe"}
+    assert set(built) == {c.fmu for c in REGISTRY.values()} and {f"{fmu}.fmu" for fmu in built} == before | {
+        "Probe.fmu"
+    }
     parameters = {"robobee-hover": SCENARIOS["robobee-hover"].parameters()}
     write_ssp_folder(tmp_path / "ssp", tmp_path / "build" / "fmus", parameters, "robobee-hover", 3.0)
     archive = tmp_path / "rig.ssp"
@@ -181,10 +191,161 @@ def test_a_registered_part_is_built_written_and_flown_with_no_other_edit(probe, 
         archive, tmp_path / "ssp", tmp_path / "build" / "fmus", "robobee-hover", parameters["robobee-hover"], 3.0
     )
     system = open_system(archive, tmp_path / "work")
-    assert [c.name for c in system.components] == ["plant", "actuation", "mocap", "controller", "probe"]
-    assert ("plant", "r3", "probe", "z") in system.connections
+    old = open_system(build_dir / "ssp" / "robobee-hover.ssp", tmp_path / "old")
+    assert [c.name for c in system.components] == [c.name for c in old.components] + ["probe"] == list(REGISTRY)
+    assert system.connections == old.connections + [("plant", "r3", "probe", "z")] == CONNECTIONS
     result = Master(system, tmp_path / "work").run(3.0)
-    through_fmus = result.data[:, result.columns.index("probe.z_max")]
-    in_process = fly_in_process(parameters["robobee-hover"], 3.0, columns=("probe.z_max",))[:, 0]
-    assert through_fmus.max() > 0.02  # it saw the climb
-    assert np.array_equal(through_fmus, in_process)
+    assert result.columns == Master(old, tmp_path / "old").run(0.001).columns + ["probe.z_max"]
+    in_process = fly_in_process(parameters["robobee-hover"], 3.0, columns=result.columns[1:])
+    assert result.data[:, result.columns.index("probe.z_max")].max() > 0.02  # it saw the climb
+    assert np.array_equal(result.data[:, 1:], in_process)
+
+
+# ---- mistakes refused where they are made, naming the part and the variable ----------------------
+
+
+PERIOD = (Parameter("period", "s", "sample period", positive=True),)
+
+
+def part(parameters=PERIOD, inputs=(), outputs=()):
+    """A throwaway component's declaration, `bad` (not registered)."""
+    return Component("bad", "Bad", "a mistake", object, parameters, inputs, outputs, sampled=True)
+
+
+@pytest.mark.parametrize(
+    "declaration, message",
+    [
+        (
+            dict(inputs=(Port("w1", "rad/s", "in"),), outputs=(Port("w1", "rad/s", "out"),)),
+            "component bad: the name 'w1' is used twice, by an input and an output",
+        ),
+        (
+            dict(parameters=(*PERIOD, Parameter("period", "s", "again"))),
+            "component bad: the name 'period' is used twice, by a parameter and a parameter",
+        ),
+        (dict(inputs=(Port("w1", "", "no unit"),)), "component bad: input w1 has no unit"),
+        (
+            dict(outputs=(Port("w1", "rad/sec", "a unit we do not know"),)),
+            "component bad: output w1 has the unit 'rad/sec', which is not in BASE_UNITS",
+        ),
+        (
+            dict(parameters=(Parameter("period", "seconds", "a unit we do not know"),)),
+            "component bad: parameter period has the unit 'seconds', which is not in BASE_UNITS",
+        ),
+    ],
+)
+def test_a_declaration_with_a_name_twice_or_a_missing_or_unknown_unit_is_refused(declaration, message):
+    with pytest.raises(ValueError) as refused:
+        part(**declaration)
+    assert str(refused.value).startswith(message)
+
+
+@pytest.mark.parametrize(
+    "connection, message",
+    [
+        (("plant", "w1", "bad", "x"), "connection plant.w1 -> bad.x: incompatible units, output plant.w1 in 'rad/s' "),
+        (("plant", "r9", "bad", "z"), "connection plant.r9 -> bad.z: component plant has no output 'r9'"),
+        (("plant", "r3", "bad", "y"), "connection plant.r3 -> bad.y: component bad has no input 'y'"),
+        (("plnt", "r3", "bad", "z"), "connection plnt.r3 -> bad.z: no component 'plnt' is registered"),
+    ],
+)
+def test_a_connection_of_incompatible_units_or_to_no_port_is_refused_and_registers_nothing(connection, message):
+    connections = list(CONNECTIONS)
+    bad = part(inputs=(Port("x", "1", "a number"), Port("z", "m", "an altitude")))
+    with pytest.raises(ValueError) as refused:
+        register(bad, connections=[("plant", "r3", "bad", "z"), connection])
+    assert str(refused.value).startswith(message), refused.value
+    assert "bad" not in REGISTRY and CONNECTIONS == connections  # as before: not even the good connection
+    if connection[1] == "w1":  # by SI exponents, as --fmu checks a unit
+        assert "(rad s-1), input bad.x in '1' (1)" in str(refused.value)
+
+
+FAULTY = '''
+"""A throwaway part whose model returns one output fewer than it declares from `missing_from` (s) on."""
+from pathlib import Path
+
+from fwmav.components.parameters import Parameter, check
+from fwmav.components.registry import REGISTRY, Component, Port, register
+
+PARAMETERS = (
+    Parameter("period", "s", "sample period", positive=True),
+    Parameter("missing_from", "s", "from when the model returns no value for b", minimum=0.0),
+)
+
+
+class Faulty:
+    def __init__(self, params):
+        self.p = check(PARAMETERS, params)
+        self.values = (0.0, 0.0)
+        self.sample(0.0, [0.0])
+
+    def sample(self, t, inputs):
+        self.values = (inputs[0], 2 * inputs[0])[: 1 if t >= self.p["missing_from"] else 2]
+
+    def outputs(self):
+        return self.values
+
+
+if "faulty" not in REGISTRY:
+    here = Path(__file__).parent
+    register(Component("faulty", "Faulty", "loses its output b", Faulty, PARAMETERS,
+                       inputs=(Port("z", "m", "altitude"),), outputs=(Port("a", "m", "z"), Port("b", "m", "2 z")),
+                       sampled=True, defaults={"period": 0.002, "missing_from": 1e9},
+                       sources=(here / "faulty_model.py",), wrapper=here / "Faulty.py"),
+             connections=[("plant", "r3", "faulty", "z")])
+'''
+
+
+@pytest.fixture
+def faulty(build_dir, tmp_path, monkeypatch):
+    """An archive of the rig with the faulty part (the session's FMUs, and its own); unregistered after."""
+    (tmp_path / "faulty_model.py").write_text(FAULTY)
+    (tmp_path / "Faulty.py").write_text(WRAPPER.replace("probe", "faulty").replace("Probe", "Faulty"))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import faulty_model  # noqa: F401  (registers it)
+
+    try:
+        fmus = tmp_path / "build" / "fmus"
+        shutil.copytree(build_dir / "fmus", fmus)
+        build_fmus(tmp_path / "build", [REGISTRY["faulty"]])
+        parameters = SCENARIOS["robobee-hover"].parameters()
+        write_ssp_folder(tmp_path / "ssp", fmus, {"robobee-hover": parameters}, "robobee-hover", 0.05)
+        pack_archive(tmp_path / "faulty.ssp", tmp_path / "ssp", fmus, "robobee-hover", parameters, 0.05)
+        yield tmp_path / "faulty.ssp"
+    finally:
+        unregister("faulty")
+        del sys.modules["faulty_model"]  # the next test's import registers it again
+
+
+def test_a_declared_output_the_model_does_not_return_is_refused_when_it_is_built_and_before_the_run(faulty, tmp_path):
+    with pytest.raises(ValueError, match=r"returns 1 outputs for the 2 declared \(a, b\): no value for the output b"):
+        REGISTRY["faulty"].build({"period": 0.002, "missing_from": 0.0})
+    with pytest.raises(RunError) as refused:
+        run(str(faulty), out=tmp_path / "out", overrides={"faulty.missing_from": 0.0})
+    assert f"{faulty}: faulty: its model Faulty returns 1 outputs for the 2 declared (a, b)" in str(refused.value)
+    assert not (tmp_path / "out").exists()  # refused before time 0
+
+
+@pytest.mark.parametrize("exchange", ["compiled", "source"])
+def test_an_output_lost_mid_flight_ends_the_run_in_error_naming_the_part_and_the_variable(faulty, tmp_path, exchange):
+    """The FMU's step refuses the model's outputs, where pythonfmu's fmi2GetReal would have returned fmi2OK with a
+    Python exception set, failing a later call of another FMU (compiled exchange) or raising SystemError (source).
+    The source run is `fwmav run` in a process of its own (FWMAV_SOURCES=1), which knows the part only from its FMU."""
+    out = tmp_path / "out"
+    if exchange == "compiled":
+        run(str(faulty), out=out, overrides={"faulty.missing_from": 0.01})
+    else:
+        argv = ["run", str(faulty), "--out", str(out), "--set", "faulty.missing_from=0.01"]
+        done = subprocess.run(
+            [sys.executable, "-m", "fwmav.tools.cli", *argv],
+            capture_output=True,
+            text=True,
+            env={**os.environ, "FWMAV_SOURCES": "1"},
+        )
+        assert done.returncode == 1, done.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "error" and summary["end_time"] == 0.01
+    assert summary["reason"] == (
+        "faulty: fmi2DoStep failed at t = 0.0100 s: faulty at t = 0.010000 s: its model Faulty returns 1 outputs "
+        "for the 2 declared (a, b): no value for the output b"
+    )

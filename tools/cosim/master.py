@@ -414,7 +414,10 @@ class Master:
     def _loop(self, n_ticks, recorder, progress, stop_request, pacer):
         logger, base, columns = self.logger, self.schedule.base, self.columns[1:]
         rule = StopRule(columns, self.stop_signals, stop_request, finite=self.check_finite)
-        exchange = Exchange(self.fmus, len(columns), base, recorder.block_rows, rule.stops, self.check_finite)
+        try:  # it reads every FMU's outputs once
+            exchange = Exchange(self.fmus, len(columns), base, recorder.block_rows, rule.stops, self.check_finite)
+        except Exception as error:  # an FMU's fmi2GetReal left a Python exception set (pythonfmu's can)
+            raise MasterError(f"the FMUs' outputs cannot be read at t = 0: {type(error).__name__}: {error}") from None
         status, reason, tick = STATUS_COMPLETED, "reached the stop time", 0
         started = time.perf_counter()
         report = max(1, n_ticks // 100)
@@ -429,7 +432,15 @@ class Master:
                         status, reason = stop
                         break
                     end = min(n_ticks, tick + chunk, (tick // report + 1) * report if progress else n_ticks)
-                    tick, why = exchange.run(tick, end, self.record_every)
+                    try:
+                        tick, why = exchange.run(tick, end, self.record_every)
+                    except Exception as error:  # a call left a Python exception set (pythonfmu's fmi2GetReal can)
+                        tick = max(tick, exchange.recorded)
+                        status, reason = (
+                            STATUS_ERROR,
+                            f"the exchange failed after t = {tick * base:.4f} s: {type(error).__name__}: {error}",
+                        )
+                        break
                     if why == FULL or (pacer and exchange.filled):  # paced: each row at once, for the idle time
                         recorder.extend(exchange.take())
                     if why in (SET_FAILED, STEP_FAILED):

@@ -17,7 +17,7 @@ import numpy as np
 from fmpy import read_model_description
 
 from fwmav.components.controller import Reference
-from fwmav.components.parameters import BASE_UNITS
+from fwmav.components.parameters import same_dimension
 from fwmav.tools.ssp import SspError
 from fwmav.tools.ssp.archive import MAX_MEMBER_BYTES, extract_fmu, file_sha256
 
@@ -149,7 +149,7 @@ def _compatible(declared: str | None, ours: str | None, definitions: dict) -> bo
     if base is None:
         return declared == ours
     exponents = {k: getattr(base, k) for k in _EXPONENTS if getattr(base, k)}
-    return exponents == BASE_UNITS.get(ours) and base.factor == 1 and base.offset == 0
+    return same_dimension(ours, exponents) and base.factor == 1 and base.offset == 0
 
 
 class ReferenceDeviation:
