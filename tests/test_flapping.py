@@ -22,7 +22,8 @@ from fwmav.tools.experiments.scenarios import FLAPPING_STEP, SCENARIOS
 
 BASE = 0.0005  # s, the rig's base step: the driver's, the controller's and the plant's
 
-ROBOTS = {"robobee": robobee, "beeplus": bee_plus}
+ROBOTS = {"robobee": robobee, "beeplus": bee_plus}  # the two robots whose wings docs/wings.md derives
+FLAPPING = [name for name, scenario in SCENARIOS.items() if scenario.flapping]  # every -flapping scenario
 
 
 def flapping(make, **plant_changes):
@@ -180,11 +181,11 @@ def test_robobee_pitches_at_the_wingbeat_and_symmetric_bee_plus_does_not(hoverin
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["robobee-hover", "beeplus-hover", "beeplus-altitude"])
+@pytest.mark.parametrize("name", FLAPPING)
 def test_halving_the_internal_step_changes_an_airborne_flight_by_less_than_the_tolerance(name):
     """The tolerance of tools/experiments/scenarios.py: 1 um in position and 1e-5 in the quaternion over 2 s.
     The flights branch at 2.5 s, airborne: the table's contacts are resolved to an internal step."""
-    rig = InProcessRig(SCENARIOS[f"{name}-flapping"].parameters())
+    rig = InProcessRig(SCENARIOS[name].parameters())
     rig.fly(2.5)
     fine = copy.deepcopy(rig)
     fine.models["plant"].dt_internal = FLAPPING_STEP / 2
@@ -195,7 +196,7 @@ def test_halving_the_internal_step_changes_an_airborne_flight_by_less_than_the_t
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scenario", ["robobee-hover-flapping", "beeplus-altitude-flapping", "beeplus-hover-flapping"])
+@pytest.mark.parametrize("scenario", FLAPPING)
 def test_the_flapping_scenarios_stay_within_the_paper_bounds(scenario, build_dir, tmp_path):
     summary, out = run(scenario, out=tmp_path, build_dir=build_dir, draw_figures=True)
     assert (out / "wingbeats.png").stat().st_size > 0
