@@ -296,11 +296,21 @@ if "faulty" not in REGISTRY:
 '''
 
 
+UNCHECKED = """
+    def step(self, t, h):  # as an FMU that does not check the count: the slice shrinks `values`
+        for ts in self.clock.instants(t, h):
+            self.model.sample(ts, self.values[self.inputs])
+        self.values[self.outputs] = self.model.outputs()
+"""
+
+
 @pytest.fixture
-def faulty(build_dir, tmp_path, monkeypatch):
-    """An archive of the rig with the faulty part (the session's FMUs, and its own); unregistered after."""
+def faulty(build_dir, tmp_path, monkeypatch, request):
+    """An archive of the rig with the faulty part (the session's FMUs, and its own); unregistered after.
+    Indirectly parametrized with UNCHECKED, its wrapper steps the model without our base's check."""
     (tmp_path / "faulty_model.py").write_text(FAULTY)
-    (tmp_path / "Faulty.py").write_text(WRAPPER.replace("probe", "faulty").replace("Probe", "Faulty"))
+    wrapper = WRAPPER.replace("probe", "faulty").replace("Probe", "Faulty")
+    (tmp_path / "Faulty.py").write_text(wrapper + getattr(request, "param", ""))
     monkeypatch.syspath_prepend(str(tmp_path))
     import faulty_model  # noqa: F401  (registers it)
 
@@ -349,3 +359,22 @@ def test_an_output_lost_mid_flight_ends_the_run_in_error_naming_the_part_and_the
         "faulty: fmi2DoStep failed at t = 0.0100 s: faulty at t = 0.010000 s: its model Faulty returns 1 outputs "
         "for the 2 declared (a, b): no value for the output b"
     )
+
+
+@pytest.mark.parametrize("faulty", [UNCHECKED], indirect=True)
+@pytest.mark.parametrize("exchange", ["compiled", "source"])
+def test_an_exception_out_of_the_exchange_ends_the_run_in_error(faulty, tmp_path, exchange):
+    """An FMU that is not ours in this respect: pythonfmu's fmi2GetReal returns fmi2OK with a Python
+    exception set, which surfaces as SystemError where the exchange returns (or fails a later FMU's call).
+    The run ends with status error, not `running`. In a process of its own: an FMU call made with the
+    exception set becomes fmi2Fatal, after which pythonfmu may release an instance twice (docs/fmi.md)."""
+    out = tmp_path / "out"
+    argv = ["run", str(faulty), "--out", str(out), "--set", "faulty.missing_from=0.01"]
+    environment = {**os.environ, "FWMAV_SOURCES": "1" if exchange == "source" else "0"}
+    done = subprocess.run(
+        [sys.executable, "-m", "fwmav.tools.cli", *argv], capture_output=True, text=True, env=environment
+    )
+    assert done.returncode == 1, done.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "error" and summary["end_time"] == 0.01
+    assert summary["reason"].startswith("the exchange failed after t = 0.0100 s: SystemError: "), summary["reason"]
