@@ -79,7 +79,8 @@ class Component:
         """ValueError, naming the first output without a value, unless `outputs` has one per declared output."""
         declared = [p.name for p in self.outputs]
         if len(outputs) != len(declared):
-            which = f"no value for the output {declared[len(outputs)]}" if len(outputs) < len(declared) else "too many"
+            missing = len(outputs) < len(declared)
+            which = f"no value for the output {declared[len(outputs)]}" if missing else "more values than outputs"
             raise ValueError(
                 f"its model {self.model.__name__} returns {len(outputs)} outputs for the {len(declared)} declared "
                 f"({', '.join(declared)}): {which}"

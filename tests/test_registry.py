@@ -304,6 +304,16 @@ UNCHECKED = """
 """
 
 
+UNCHECKED_START = """
+    def start(self, parameters):  # as an FMU that does not check the count when it builds its model
+        from fwmav_slave import SampleClock
+
+        self.model = self.spec.model(parameters)
+        self.clock = SampleClock(parameters["period"])
+        self.values[self.outputs] = self.model.outputs()
+"""
+
+
 @pytest.fixture
 def faulty(build_dir, tmp_path, monkeypatch, request):
     """An archive of the rig with the faulty part (the session's FMUs, and its own); unregistered after.
@@ -378,3 +388,15 @@ def test_an_exception_out_of_the_exchange_ends_the_run_in_error(faulty, tmp_path
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "error" and summary["end_time"] == 0.01
     assert summary["reason"].startswith("the exchange failed after t = 0.0100 s: SystemError: "), summary["reason"]
+
+
+@pytest.mark.parametrize("faulty", [UNCHECKED_START], indirect=True)
+def test_an_exception_from_the_first_read_of_the_outputs_refuses_the_run_before_time_0(faulty, tmp_path):
+    """The FMU initialises, and its first fmi2GetReal leaves a Python exception set (it was a SystemError
+    that left summary.json `running`): one line, before time 0, nothing written. In a process of its own."""
+    out = tmp_path / "out"
+    argv = ["run", str(faulty), "--out", str(out), "--set", "faulty.missing_from=0"]
+    done = subprocess.run([sys.executable, "-m", "fwmav.tools.cli", *argv], capture_output=True, text=True)
+    assert done.returncode == 1 and len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert f"{faulty}: the FMUs' outputs cannot be read at t = 0: SystemError: " in done.stderr
+    assert not out.exists()
