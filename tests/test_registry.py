@@ -181,9 +181,8 @@ def test_a_registered_part_is_built_written_and_flown_with_no_other_edit(probe, 
     connections and columns), and the master and the in-process rig fly every column alike."""
     before = {path.name for path in (build_dir / "fmus").glob("*.fmu")}  # the session's build, without it
     built = build_fmus(tmp_path / "build")
-    assert set(built) == {c.fmu for c in REGISTRY.values()} and {f"{fmu}.fmu" for fmu in built} == before | {
-        "Probe.fmu"
-    }
+    assert set(built) == {c.fmu for c in REGISTRY.values()}  # one FMU per registered component
+    assert {f"{fmu}.fmu" for fmu in built} == before | {"Probe.fmu"}  # the rig's, and the probe's
     parameters = {"robobee-hover": SCENARIOS["robobee-hover"].parameters()}
     write_ssp_folder(tmp_path / "ssp", tmp_path / "build" / "fmus", parameters, "robobee-hover", 3.0)
     archive = tmp_path / "rig.ssp"
