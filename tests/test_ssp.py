@@ -31,6 +31,7 @@ def test_files_validate_against_the_ssp_schemas_fmpy_ships():
 
 def test_every_robot_and_scenario_has_a_complete_parameter_set():
     assert set(parameter_sets()) == {*ROBOTS, *SCENARIOS}
+    assert {path.name for path in (SSP / "parameters").iterdir()} == {*ROBOTS, *SCENARIOS}  # none missing, none stale
     for set_name in parameter_sets():
         for component in REGISTRY:
             assert (SSP / "parameters" / set_name / f"{component}.ssv").is_file()
