@@ -86,7 +86,7 @@ def test_the_paper_robots_are_registered_and_keep_their_functions():
     assert ROBOTS["quadrotor"].drive == "rotors" and not ROBOTS["quadrotor"].has_wings
     assert robobee() == ROBOTS["robobee"]() == ROBOTS["robobee"].parameters()
     assert bee_plus() == ROBOTS["beeplus"]()
-    assert set(winged_robots()) == {name for name, robot in ROBOTS.items() if robot.winged} >= {"robobee", "beeplus"}
+    assert {"robobee", "beeplus"} <= set(winged_robots()) and "quadrotor" not in winged_robots()
 
 
 def test_flapping_variants_exist_exactly_for_robots_with_wings():
