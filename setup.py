@@ -17,7 +17,10 @@ from setuptools import Extension, setup
 from setuptools.command.build_py import build_py
 from setuptools.command.sdist import sdist
 
-COMPILED = ("air", "quaternion", "drive", "wings", "plant", "actuation", "mocap", "controller")
+# components/ is compiled but for these: declarations, and the build's own fixed-order arithmetic, which no
+# flight's step runs; a new part's module is compiled with no edit here, and where it cannot be, runs from its .py
+INTERPRETED = ("__init__", "registry", "rig", "parameters", "linalg")
+COMPILED = sorted(path.stem for path in Path("components").glob("*.py") if path.stem not in INTERPRETED)
 MASTER = "exchange"  # tools/cosim/exchange.py: the master's inner loop, its FMI calls straight to the FMUs
 RECORDER = "csvtext"  # tools/cosim/csvtext.py: result.csv's lines, C++ for std::to_chars
 

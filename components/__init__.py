@@ -55,3 +55,6 @@ def run_from_sources(package: str, folder: str) -> None:
 run_from_sources(__name__, __path__[0])
 
 from . import rig  # noqa: E402, F401
+from .registry import load_plugins  # noqa: E402
+
+load_plugins("fwmav.components")  # the parts of installed plugins, after ours

@@ -12,7 +12,10 @@ A model (no FMI in it) is built from its parameter values and offers
   k * period; a continuous one: `advance(h, inputs)`, integrating over a communication step h.
 """
 
+import os
 from dataclasses import dataclass, field
+from functools import cache
+from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Protocol
 
@@ -158,3 +161,28 @@ def shared_parameters() -> dict[str, list[str]]:
         for p in component.parameters:
             holders.setdefault(id(p), (p.name, []))[1].append(name)
     return {p: names for p, names in holders.values() if len(names) > 1}
+
+
+PLUGINS: list[str] = []  # "<group>: <name> (<package>)" of each plugin loaded
+
+
+@cache
+def _installed_entry_points():
+    """Every installed package's entry points, read once: each read opens every package's metadata."""
+    return entry_points()
+
+
+def load_plugins(group: str) -> None:
+    """Import each module that an installed package names in the entry-point `group`
+    (fwmav.components, fwmav.robots, fwmav.scenarios), in the order of their names: each registers
+    what it declares, as our own modules do (docs/extending.md, "A plugin"). A plugin that fails
+    to load is named with its package. FWMAV_PLUGINS=0 loads none: the rig of this repository."""
+    if os.environ.get("FWMAV_PLUGINS") == "0":
+        return
+    for entry in sorted(_installed_entry_points().select(group=group), key=lambda e: e.name):
+        package = entry.dist.name if entry.dist else "unknown package"
+        try:
+            entry.load()
+        except Exception as error:
+            raise ImportError(f"plugin {entry.name} of {package} ({group} = {entry.value!r}): {error}") from error
+        PLUGINS.append(f"{group}: {entry.name} ({package})")

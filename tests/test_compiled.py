@@ -26,9 +26,9 @@ from fwmav.tools.experiments.scenarios import SCENARIOS
 SETUP = {
     node.targets[0].id: ast.literal_eval(node.value)
     for node in ast.parse((ROOT / "setup.py").read_text()).body
-    if isinstance(node, ast.Assign) and node.targets[0].id in ("COMPILED", "MASTER", "RECORDER")
+    if isinstance(node, ast.Assign) and node.targets[0].id in ("INTERPRETED", "MASTER", "RECORDER")
 }
-COMPILED = SETUP["COMPILED"]
+COMPILED = [p.stem for p in (ROOT / "components").glob("*.py") if p.stem not in SETUP["INTERPRETED"]]  # setup.py's rule
 AS_BUILT = {
     "plant.ground_effect": 0.2,
     "plant.gust_sigma": 0.3,
@@ -55,8 +55,9 @@ def test_every_module_the_models_run_is_compiled():
     for name in names:
         module = importlib.import_module(f"fwmav.{name}")
         assert module.__file__.endswith(suffix), f"{module.__name__} runs from {module.__file__}: run tools/setup.sh"
-    for component in REGISTRY.values():
-        assert component.model.__module__.rsplit(".", 1)[-1] in COMPILED, f"{component.name}'s model is not compiled"
+    for component in REGISTRY.values():  # ours; a plugin's part need not be compiled, only slower
+        package, _, module = component.model.__module__.rpartition(".")
+        assert package != "fwmav.components" or module in COMPILED, f"{component.name}'s model is not compiled"
 
 
 def test_the_compiled_csv_lines_are_savetxts_to_the_byte_and_read_back_to_the_bit(build_dir, tmp_path):

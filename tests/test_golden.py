@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fwmav.components import robots
 from fwmav.components.robots import ROBOTS
 from fwmav.tools.analysis.compare import compare
 from fwmav.tools.experiments.run import run
@@ -25,11 +26,13 @@ TOLERANCE = 1e-9  # of each variable's range over the record: libm or a compiler
 
 
 def recorded_scenarios() -> list[str]:
-    """The first scenario of each robot at each wing level (map, and flapping where it has wings)."""
+    """The first scenario of each of our robots (not a plugin's) at each wing level (map, and
+    flapping where it has wings)."""
     first = {}
     for scenario in SCENARIOS.values():
         first.setdefault((scenario.robot, scenario.flapping), scenario.name)
-    levels = [(robot, flapping) for robot, entry in ROBOTS.items() for flapping in (False, True)[: 1 + entry.has_wings]]
+    ours = {name: entry for name, entry in ROBOTS.items() if entry.make.__module__.startswith(robots.__name__)}
+    levels = [(robot, flapping) for robot, entry in ours.items() for flapping in (False, True)[: 1 + entry.has_wings]]
     assert set(levels) <= set(first), f"a robot and level with no scenario: {set(levels) - set(first)}"
     return [first[level] for level in levels]
 

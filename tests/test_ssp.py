@@ -1,5 +1,8 @@
 """The SSP files: in step with the code, valid against the SSP 1.0 schemas, readable back."""
 
+import os
+import subprocess
+import sys
 import zipfile
 
 import pytest
@@ -18,9 +21,11 @@ SSP = sspgen.SSP_FOLDER
 
 
 @pytest.mark.slow
-def test_committed_ssp_folder_is_what_the_code_generates(tmp_path, build_dir):
-    sspgen.generate(tmp_path, build_dir / "fmus")
-    assert sspgen.differences(SSP, tmp_path) == []
+def test_committed_ssp_folder_is_what_the_code_generates():
+    # a process of its own: ssp/ describes the rig of this repository, without the plugins installed here
+    check = [sys.executable, "-m", "fwmav.tools.ssp.generate", "--check"]
+    done = subprocess.run(check, capture_output=True, text=True, env=dict(os.environ, FWMAV_PLUGINS="0"))
+    assert done.returncode == 0, done.stderr
 
 
 def test_files_validate_against_the_ssp_schemas_fmpy_ships():
@@ -29,12 +34,13 @@ def test_files_validate_against_the_ssp_schemas_fmpy_ships():
         validate_tree(etree.parse(str(path)).getroot(), "SystemStructureParameterValues.xsd")
 
 
-def test_every_robot_and_scenario_has_a_complete_parameter_set():
+def test_every_robot_and_scenario_has_a_complete_parameter_set_in_the_build(build_dir):
+    written = build_dir / "system" / "parameters"  # the archives are packed from it (ssp/ is checked above)
     assert set(parameter_sets()) == {*ROBOTS, *SCENARIOS}
-    assert {path.name for path in (SSP / "parameters").iterdir()} == {*ROBOTS, *SCENARIOS}  # none missing, none stale
+    assert {path.name for path in written.iterdir()} == {*ROBOTS, *SCENARIOS}  # none missing, none stale
     for set_name in parameter_sets():
         for component in REGISTRY:
-            assert (SSP / "parameters" / set_name / f"{component}.ssv").is_file()
+            assert (written / set_name / f"{component}.ssv").is_file()
 
 
 @pytest.mark.parametrize("scenario", list(SCENARIOS))

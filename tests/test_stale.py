@@ -6,6 +6,7 @@ import dataclasses
 import pytest
 
 from fwmav.components.parameters import matrix_values
+from fwmav.components.registry import PLUGINS
 from fwmav.components.robots import ROBOTS, Robot, winged_robots, with_flapping_wings
 from fwmav.tools.experiments import calibrate as calibration
 from fwmav.tools.experiments.run import build_all
@@ -38,7 +39,10 @@ def test_a_build_flies_a_changed_mass_and_says_that_ssp_is_older(monkeypatch, tm
     for plant in (written / "plant.ssv", flown / "plant.ssv"):
         assert read_parameter_set(plant).values["m"] == ("Real", 1.25 * mass), plant
     note = capsys.readouterr().err
-    assert f"ssp/parameters/{ROBOT}" in note and "python -m fwmav.tools.ssp.generate" in note
+    if PLUGINS:  # ssp/ describes the rig without them: not compared
+        assert note == ""
+    else:
+        assert f"ssp/parameters/{ROBOT}" in note and "python -m fwmav.tools.ssp.generate" in note
 
 
 def test_a_calibration_fitted_to_the_robots_parameters_is_the_committed_one():

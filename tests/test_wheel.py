@@ -1,6 +1,10 @@
 """The package as a user installs it: `python -m build` gives an sdist and a wheel built from it; the
 wheel, installed with the locked hosts environment into a fresh venv (no checkout in sight), builds
-its FMUs and flies from an unrelated folder, writing nothing but there and in --out."""
+its FMUs and flies from an unrelated folder, writing nothing but there and in --out. Then the
+example plugin (docs/examples/plugin: an IMU part, a RoboBee with a payload and its scenario),
+installed into the same venv, flies through the build, a run, another host and a campaign.
+
+The tests of the wheel alone fly with FWMAV_PLUGINS=0, so that they hold in either order."""
 
 import json
 import os
@@ -10,15 +14,20 @@ import zipfile
 from importlib.metadata import version
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from fwmav.components.registry import REGISTRY
+from fwmav.tools.analysis.compare import load_result
 from fwmav.tools.build import ROOT
 from fwmav.tools.campaign.as_built import POPULATIONS
+from fwmav.tools.ssp.structure import read_parameter_set
 
 pytestmark = pytest.mark.slow
+OURS = [c for c in REGISTRY.values() if c.model.__module__.startswith("fwmav.components.")]  # not a plugin's
+PLUGIN = ROOT / "docs" / "examples" / "plugin"
 POPULATION = next(iter(POPULATIONS))
-HOME_CACHES = {".cache", ".cache/matplotlib", ".config", ".config/matplotlib"}  # matplotlib's font cache
+MATPLOTLIB = {(".cache", "matplotlib"), (".config", "matplotlib")}  # its font cache: all that may be in HOME
 
 
 def files(folder: Path) -> dict[str, tuple[int, int]]:
@@ -50,7 +59,7 @@ def test_python_m_build_gives_an_sdist_and_a_wheel_with_all_a_run_needs(installe
     assert len(list(dist.glob("fwmav-*.tar.gz"))) == 1
     (wheel,) = dist.glob("fwmav-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
-    for part in REGISTRY.values():
+    for part in OURS:
         assert f"fwmav/fmus/{part.fmu}.py" in names
         assert any(n.startswith(f"fwmav/components/{part.name}.cpython") for n in names), f"{part.name} not compiled"
     for needed in ("fwmav/fmus/fwmav_slave.py", "fwmav/ssp/SystemStructure.ssd", "fwmav/tools/commit.txt"):
@@ -67,8 +76,8 @@ def test_the_installed_wheel_builds_flies_and_writes_only_where_it_is_told(insta
         folder.mkdir()
     site = bin_folder.parent / "lib"
     before = files(site)
-    env = dict(os.environ, PATH=f"{bin_folder}{os.pathsep}{os.environ['PATH']}", HOME=str(home), TMPDIR=str(tmp))
-    env.pop("PYTHONPATH", None)
+    path = f"{bin_folder}{os.pathsep}{os.environ['PATH']}"
+    env = dict(os.environ, PATH=path, HOME=str(home), TMPDIR=str(tmp), FWMAV_PLUGINS="0")
 
     def fwmav(*argv):
         done = subprocess.run(["fwmav", *argv], cwd=work, env=env, capture_output=True, text=True, timeout=600)
@@ -78,7 +87,7 @@ def test_the_installed_wheel_builds_flies_and_writes_only_where_it_is_told(insta
     assert fwmav("--version").strip() == f"fwmav {version('fwmav')} (commit {commit})"
     fwmav("build")
     fmus = sorted(p.name for p in (work / "build/fmus").glob("*.fmu"))
-    assert fmus == sorted(f"{c.fmu}.fmu" for c in REGISTRY.values())
+    assert fmus == sorted(f"{c.fmu}.fmu" for c in OURS)
     fwmav("run", "robobee-hover")
     assert json.loads((work / "results/robobee-hover/summary.json").read_text())["status"] == "completed"
     fwmav("run", "quadrotor-hover", "--host", "ecos", "--out", "quadrotor")
@@ -93,18 +102,58 @@ def test_the_installed_wheel_builds_flies_and_writes_only_where_it_is_told(insta
     assert {p.name for p in (work / "validation").iterdir() if p.is_dir()} == {POPULATION}
 
     assert files(site) == before, "the run wrote into the installed package"
-    assert set(files(home)) <= HOME_CACHES, f"written into HOME: {set(files(home)) - HOME_CACHES}"
+    written = {p for p in files(home) if Path(p).parts[:2] not in MATPLOTLIB and p not in (".cache", ".config")}
+    assert not written, f"written into HOME: {written}"
     assert not list(tmp.iterdir()), f"left in TMPDIR: {list(tmp.iterdir())}"
     assert {p.name for p in work.iterdir()} == {"build", "results", "quadrotor", "four.toml", "four", "validation"}
 
 
-def test_the_wheel_flies_robobee_hover_as_the_checkout_does(installed, tmp_path, build_dir):
+def test_the_wheel_flies_robobee_hover_as_the_checkout_does(installed, tmp_path):
     bin_folder, _, _ = installed
-    env = dict(os.environ, PATH=f"{bin_folder}{os.pathsep}{os.environ['PATH']}")
-    for where, command in (("wheel", ["fwmav"]), ("checkout", [sys.executable, "-m", "fwmav.tools.cli"])):
+    checkout = dict(os.environ, FWMAV_PLUGINS="0")
+    wheel = dict(checkout, PATH=f"{bin_folder}{os.pathsep}{os.environ['PATH']}")
+    flights = (("wheel", ["fwmav"], wheel), ("checkout", [sys.executable, "-m", "fwmav.tools.cli"], checkout))
+    for where, command, env in flights:
         folder = tmp_path / where
         folder.mkdir()
-        argv = [*command, "run", "robobee-hover", "--stop-time", "2", "--out", "flight"]
-        argv += ["--build", str(build_dir)] if where == "checkout" else []
-        subprocess.run(argv, cwd=folder, env=env if where == "wheel" else None, check=True, capture_output=True)
+        argv = [*command, "run", "robobee-hover", "--stop-time", "2", "--out", "flight", "--build", "build"]
+        subprocess.run(argv, cwd=folder, env=env, check=True, capture_output=True)
     assert (tmp_path / "wheel/flight/result.csv").read_bytes() == (tmp_path / "checkout/flight/result.csv").read_bytes()
+
+
+@pytest.fixture(scope="module")
+def plugin(installed):
+    """The venv's bin folder once the example plugin is installed there too."""
+    bin_folder, _, _ = installed
+    pip = [bin_folder / "python", "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation", PLUGIN]
+    done = subprocess.run(pip, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return bin_folder
+
+
+def test_a_plugins_part_robot_and_scenario_fly_through_the_build_a_run_another_host_and_a_campaign(plugin, tmp_path):
+    env = dict(os.environ, PATH=f"{plugin}{os.pathsep}{os.environ['PATH']}")
+
+    def fwmav(*argv):
+        done = subprocess.run(["fwmav", *argv], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, f"fwmav {' '.join(argv)}: {done.stderr[-2000:]}"
+        return done.stdout
+
+    assert "robobee_payload-hover-flapping" in fwmav("list")
+    fwmav("build")
+    assert (tmp_path / "build/fmus/Imu.fmu").is_file()
+    plant = read_parameter_set(tmp_path / "build/system/parameters/robobee_payload-hover/plant.ssv")
+    robobee = read_parameter_set(tmp_path / "build/system/parameters/robobee-hover/plant.ssv")
+    assert plant.values["m"][1] == robobee.values["m"][1] + 25e-6
+    fwmav("run", "robobee_payload-hover", "--stop-time", "4", "--out", "fmpy")  # 100 mg lifts off at 2.05 s
+    columns, data = load_result(tmp_path / "fmpy")
+    samples = data[1::2]  # the IMU samples every other base tick (1 kHz)
+    error = samples[:, columns.index("imu.w1_meas")] - samples[:, columns.index("plant.w1")]
+    sigma, bias = 0.05, 0.01  # the part's defaults (its noise is much larger than the rate's change in a tick)
+    assert abs(error.mean() - bias) < 4 * sigma / np.sqrt(len(error))
+    assert error.std() == pytest.approx(sigma, rel=0.1)
+    fwmav("run", "robobee_payload-hover", "--stop-time", "4", "--out", "ecos", "--host", "ecos")
+    fwmav("compare", "fmpy", "ecos", "--common-times")  # exit 0: every variable within 1e-9 of its range
+    (tmp_path / "four.toml").write_text('target = "robobee_payload-hover"\nstop_time = 4.0\nruns = 4\n')
+    fwmav("campaign", "four.toml", "--out", "four")
+    assert json.loads((tmp_path / "four/summary.json").read_text())["counts"] == {"completed": 4}

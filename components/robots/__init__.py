@@ -37,6 +37,7 @@ from ..drive import LAYOUT_BIMORPHS, LAYOUT_ROTORS, LAYOUT_UNIMORPHS
 from ..linalg import solve
 from ..parameters import matrix, matrix_values
 from ..plant import WING_AVERAGED, WING_FLAPPING, G
+from ..registry import load_plugins
 from ..wings import WING_COUNT
 
 # ---- the drive kinds --------------------------------------------------------------------------
@@ -423,6 +424,7 @@ for _name in [
     *sorted(m.name for m in pkgutil.iter_modules(__path__) if not m.name.startswith("_") and m.name not in _FIRST),
 ]:
     importlib.import_module(f"{__name__}.{_name}")
+load_plugins("fwmav.robots")  # the robots of installed plugins, after ours
 
 robobee = ROBOTS["robobee"].make
 bee_plus = ROBOTS["beeplus"].make

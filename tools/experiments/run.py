@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from fwmav.components import CHECKOUT
-from fwmav.components.registry import REGISTRY, shared_parameters
+from fwmav.components.registry import PLUGINS, REGISTRY, shared_parameters
 from fwmav.components.rig import defaults
 from fwmav.tools.analysis.metrics import NEEDED, STATUS_FELL, STATUS_GROUNDED, FlightFigures, summarize
 from fwmav.tools.analysis.wingbeat import flight_window, oscillation, plot_wingbeats, window_rows
@@ -87,7 +87,8 @@ def build_all(out):
     for scenario in SCENARIOS.values():
         archive = out / "ssp" / f"{scenario.name}.ssp"
         pack_archive(archive, system, out / "fmus", scenario.name, scenario.parameters(), scenario.stop_time)
-    stale = differences(ROOT / "ssp", system, (".ssd", ".ssv")) if CHECKOUT else []
+    ours = CHECKOUT and not PLUGINS  # ssp/ describes the rig without plugins
+    stale = differences(ROOT / "ssp", system, (".ssd", ".ssv")) if ours else []
     stale = [path for path in stale if not path.startswith("calibration")]  # the build writes none
     if stale:
         print(

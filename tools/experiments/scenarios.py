@@ -15,6 +15,7 @@ has no `-flapping` variant: it flies only the stroke-averaged map (wing model 0)
 
 from dataclasses import dataclass, field
 
+from fwmav.components.registry import load_plugins
 from fwmav.components.robots import ROBOTS, with_flapping_wings
 from fwmav.tools.experiments.calibrate import calibrated_map
 from fwmav.tools.ssp.write import write_ssp_folder
@@ -123,6 +124,18 @@ SCENARIOS = {
     )
 }
 SCENARIOS.update({f.name: f for f in flapping_variants(list(SCENARIOS.values()))})
+
+
+def register(scenario: Scenario) -> Scenario:
+    """Add a scenario, and its `-flapping` variant if its robot has flapping wings (a plugin's
+    module calls this: entry-point group fwmav.scenarios)."""
+    for added in (scenario, *flapping_variants([scenario])):
+        if added.name in SCENARIOS:
+            raise ValueError(f"scenario {added.name!r} is registered twice")
+        SCENARIOS[added.name] = added
+    return scenario
+
+
 HOVERS = ("robobee-hover", "beeplus-hover", "quadrotor-hover")  # the three robots' hovers: fwmav plot
 DEFAULT_SET = "robobee-hover"  # the parameter set SystemStructure.ssd binds
 
@@ -144,3 +157,6 @@ def write_system(folder, fmu_dir):
     """SystemStructure.ssd and every parameter set, as the code gives them now, into `folder`
     (`ssp/` for other hosts; a build folder, whose archives are packed from it)."""
     write_ssp_folder(folder, fmu_dir, parameter_sets(), DEFAULT_SET, SCENARIOS[DEFAULT_SET].stop_time, set_robots())
+
+
+load_plugins("fwmav.scenarios")  # the scenarios of installed plugins, after ours

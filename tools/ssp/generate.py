@@ -14,6 +14,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from fwmav.components.registry import PLUGINS
 from fwmav.components.robots import winged_robots, with_flapping_wings
 from fwmav.tools.build import ROOT, build_fmus
 from fwmav.tools.campaign import as_built, failure
@@ -44,6 +45,13 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--check", action="store_true")
     args = parser.parse_args(argv)
+    if PLUGINS:
+        print(
+            f"generate: ssp/ describes the rig of this repository, and plugins are loaded ({'; '.join(PLUGINS)}): "
+            f"run it as FWMAV_PLUGINS=0 python -m fwmav.tools.ssp.generate",
+            file=sys.stderr,
+        )
+        return 2
     with tempfile.TemporaryDirectory() as tmp:
         fmus = build_fmus(Path(tmp) / "build")
         fmu_dir = next(iter(fmus.values())).parent
