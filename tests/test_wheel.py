@@ -10,6 +10,7 @@ import json
 import os
 import subprocess
 import sys
+import tarfile
 import zipfile
 from importlib.metadata import version
 from pathlib import Path
@@ -24,6 +25,8 @@ from fwmav.tools.campaign.as_built import POPULATIONS
 from fwmav.tools.ssp.structure import read_parameter_set
 
 pytestmark = pytest.mark.slow
+FOLDERS = ("components", "fmus", "ssp", "tools")  # the package's
+TEXT = {"capture_output": True, "text": True, "check": True}
 OURS = [c for c in REGISTRY.values() if c.model.__module__.startswith("fwmav.components.")]  # not a plugin's
 PLUGIN = ROOT / "docs" / "examples" / "plugin"
 POPULATION = next(iter(POPULATIONS))
@@ -43,8 +46,10 @@ def installed(tmp_path_factory):
     top = tmp_path_factory.mktemp("wheel")
     (top / "tmp").mkdir()
     quiet = {"capture_output": True, "text": True, "env": dict(os.environ, TMPDIR=str(top / "tmp"))}
-    # no isolated build environment: the locked setuptools and Cython, and no download
-    built = subprocess.run([sys.executable, "-m", "build", "--no-isolation", "--outdir", top / "dist", ROOT], **quiet)
+    # both from the checkout, which reuses its compiled C (a wheel built from the sdist compiles all again, 1.5 min,
+    # and holds the same files); no isolated build environment: the locked setuptools and Cython, and no download
+    build = [sys.executable, "-m", "build", "--no-isolation", "--sdist", "--wheel", "--outdir", top / "dist", ROOT]
+    built = subprocess.run(build, **quiet)
     assert built.returncode == 0, built.stdout[-2000:] + built.stderr[-2000:]
     subprocess.run([sys.executable, "-m", "venv", top / "venv"], check=True)
     pip = [top / "venv/bin/python", "-m", "pip", "install", "-q", "--no-deps"]
@@ -56,7 +61,11 @@ def installed(tmp_path_factory):
 
 def test_python_m_build_gives_an_sdist_and_a_wheel_with_all_a_run_needs(installed):
     _, dist, _ = installed
-    assert len(list(dist.glob("fwmav-*.tar.gz"))) == 1
+    (sdist,) = dist.glob("fwmav-*.tar.gz")
+    packed = {name.split("/", 1)[1] for name in tarfile.open(sdist).getnames() if "/" in name}
+    tracked = subprocess.run(["git", "-C", ROOT, "ls-files", *FOLDERS, "setup.py", "pyproject.toml"], **TEXT)
+    sources = {p for p in tracked.stdout.split() if Path(p).suffix in (".py", ".pxd", ".ssd", ".ssv", ".toml")}
+    assert sources <= packed, f"the sdist lacks {sorted(sources - packed)[:5]}"
     (wheel,) = dist.glob("fwmav-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
     for part in OURS:
@@ -64,7 +73,7 @@ def test_python_m_build_gives_an_sdist_and_a_wheel_with_all_a_run_needs(installe
         assert any(n.startswith(f"fwmav/components/{part.name}.cpython") for n in names), f"{part.name} not compiled"
     for needed in ("fwmav/fmus/fwmav_slave.py", "fwmav/ssp/SystemStructure.ssd", "fwmav/tools/commit.txt"):
         assert needed in names
-    for folder in ("ssp/parameters", "ssp/calibration", "ssp/campaigns", "fmus/examples"):
+    for folder in ("ssp/parameters", "ssp/calibration", "ssp/campaigns", "fmus/examples"):  # the data
         shipped = {str(p.relative_to(ROOT)) for p in (ROOT / folder).rglob("*") if p.is_file()}
         assert {f"fwmav/{p}" for p in shipped} <= names, f"the wheel lacks some of {folder}/"
 
