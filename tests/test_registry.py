@@ -374,8 +374,8 @@ def test_an_output_lost_mid_flight_ends_the_run_in_error_naming_the_part_and_the
 @pytest.mark.parametrize("exchange", ["compiled", "source"])
 def test_an_exception_out_of_the_exchange_ends_the_run_in_error(faulty, tmp_path, exchange):
     """An FMU that is not ours in this respect: pythonfmu's fmi2GetReal returns fmi2OK with a Python
-    exception set, which surfaces as SystemError where the exchange returns (or fails a later FMU's call).
-    The run ends with status error, not `running`. In a process of its own: an FMU call made with the
+    exception set, which the exchange raises right after that call (Link.read), naming the FMU and its
+    outputs. The run ends with status error, not `running`. In a process of its own: an FMU call made with the
     exception set becomes fmi2Fatal, after which pythonfmu may release an instance twice (docs/fmi.md)."""
     out = tmp_path / "out"
     argv = ["run", str(faulty), "--out", str(out), "--set", "faulty.missing_from=0.01"]
@@ -386,7 +386,8 @@ def test_an_exception_out_of_the_exchange_ends_the_run_in_error(faulty, tmp_path
     assert done.returncode == 1, done.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "error" and summary["end_time"] == 0.01
-    assert summary["reason"].startswith("the exchange failed after t = 0.0100 s: SystemError: "), summary["reason"]
+    named = "faulty: fmi2GetReal of its outputs (a, b) failed at t = 0.0100 s: "
+    assert summary["reason"].startswith(named), summary["reason"]
 
 
 @pytest.mark.parametrize("faulty", [UNCHECKED_START], indirect=True)
@@ -397,5 +398,5 @@ def test_an_exception_from_the_first_read_of_the_outputs_refuses_the_run_before_
     argv = ["run", str(faulty), "--out", str(out), "--set", "faulty.missing_from=0"]
     done = subprocess.run([sys.executable, "-m", "fwmav.tools.cli", *argv], capture_output=True, text=True)
     assert done.returncode == 1 and len(done.stderr.strip().splitlines()) == 1, done.stderr
-    assert f"{faulty}: the FMUs' outputs cannot be read at t = 0: SystemError: " in done.stderr
+    assert f"{faulty}: faulty: fmi2GetReal of its outputs (a, b) failed at t = 0.0000 s: " in done.stderr
     assert not out.exists()

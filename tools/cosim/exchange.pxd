@@ -1,6 +1,8 @@
 # C declarations of exchange.py, which setup.py compiles with Cython (pure-Python mode: the .py
 # file runs unchanged where it is not compiled).
 
+from cpython.exc cimport PyErr_Occurred
+
 ctypedef int (*SetReal)(void*, const unsigned int*, size_t, const double*) noexcept nogil
 ctypedef int (*DoStep)(void*, double, double, int) noexcept nogil
 ctypedef int (*GetReal)(void*, const unsigned int*, size_t, double*) noexcept nogil
@@ -21,7 +23,7 @@ cdef class Link:
     cdef DoStep c_do_step
     cdef GetReal c_get_real
     cpdef int set_and_step(self, double[::1] bus, double t)
-    cpdef read(self, double[::1] bus)
+    cpdef int read(self, double[::1] bus) except -1
 
 
 cdef class Exchange:

@@ -21,6 +21,9 @@ import numpy as np
 REACHED, FULL, STOPPED, SET_FAILED, STEP_FAILED = range(5)  # why `Exchange.run` returned
 
 
+_raise_pending = ctypes.pythonapi.PyErr_Occurred  # interpreted: raises an exception left pending, if any
+
+
 def _pointer(function):
     """The address of the C function a ctypes function object calls."""
     return ctypes.cast(function, ctypes.c_void_p).value
@@ -84,19 +87,34 @@ class Link:
         return STEP_FAILED if status > 1 else REACHED
 
     @cython.ccall
+    @cython.returns(cython.int)
+    @cython.exceptval(-1, check=False)
     @cython.locals(bus=cython.double[::1], out=cython.p_double)
     def read(self, bus):
-        """fmi2GetReal of the outputs, onto their place on the bus."""
+        """fmi2GetReal of the outputs, onto their place on the bus. An exception the call left pending
+        (pythonfmu's fmi2GetReal can return fmi2OK with its Python exception set) is raised here."""
         if self.n_out == 0:
-            return
+            return 0
         if cython.compiled:
             out = cython.address(bus[self.out_start])
             with cython.nogil:
                 self.c_get_real(self.component, self.out_vr, self.n_out, out)
+            if PyErr_Occurred():  # noqa: F821  (exchange.pxd): one check of a pointer, the error path's price
+                return -1
         else:
             fmu = self.fmu
             fmu.get_real(fmu.component, fmu.out_vr, fmu.n_out, fmu.out_values)
+            _raise_pending()  # through the Python API, which ctypes checks after the call
             bus[self.out_start : self.out_start + self.n_out] = fmu.out_values[:]  # [:] converts in C, 5 x faster
+        return 0
+
+
+class ReadError(Exception):
+    """An FMU's outputs could not be read: the message names it and its outputs; the cause is chained."""
+
+    def __init__(self, fmu, t: float, error: BaseException):
+        outputs, why = ", ".join(v.name for v in fmu.outputs), f"{type(error).__name__}: {error}"
+        super().__init__(f"{fmu.name}: fmi2GetReal of its outputs ({outputs}) failed at t = {t:.4f} s: {why}")
 
 
 class Exchange:
@@ -124,7 +142,10 @@ class Exchange:
         self.recorded = -1
         self.failed = None
         for link in self.links:
-            link.read(self.bus)
+            try:
+                link.read(self.bus)
+            except Exception as error:
+                raise ReadError(link.fmu, 0.0, error) from error
 
     def published(self) -> list:
         """The bus, as a list of floats."""
@@ -146,32 +167,35 @@ class Exchange:
         was before the tick) into `rows`. Returns (tick, why): REACHED at `end`; FULL before a tick whose
         row has no room left; STOPPED after a tick that set a stop signal or, with `finite`, made a value
         NaN or infinite; SET_FAILED or STEP_FAILED at the tick where an FMU's call failed (its _Fmu in
-        `failed`), the outputs of that tick not read."""
+        `failed`), the outputs of that tick not read. ReadError where an FMU's outputs cannot be read."""
         bus, table, n = self.bus, self.table, len(self.values)
-        while tick < end:
-            if tick % every == 0:
-                row = self.filled
-                if row == table.shape[0]:
-                    return tick, FULL
-                table[row, 0] = tick * self.base
-                table[row, 1:] = bus
-                self.filled = row + 1
-                self.recorded = tick
-            t = tick * self.base
-            due = self.schedule[tick % self.period]
-            for link in due:
-                code = link.set_and_step(bus, t)
-                if code != REACHED:
-                    self.failed = link.fmu
-                    return tick, code
-            for link in due:
-                link.read(bus)
-            tick += 1
-            if self.finite:
-                for i in range(n):
-                    if not abs(bus[i]) <= 1.7976931348623157e308:  # NaN or infinite: past the largest double
+        try:  # once per call: an exception can come only from a read (Link.read), and `link` is then its FMU's
+            while tick < end:
+                if tick % every == 0:
+                    row = self.filled
+                    if row == table.shape[0]:
+                        return tick, FULL
+                    table[row, 0] = tick * self.base
+                    table[row, 1:] = bus
+                    self.filled = row + 1
+                    self.recorded = tick
+                t = tick * self.base
+                due = self.schedule[tick % self.period]
+                for link in due:
+                    code = link.set_and_step(bus, t)
+                    if code != REACHED:
+                        self.failed = link.fmu
+                        return tick, code
+                for link in due:
+                    link.read(bus)
+                tick += 1
+                if self.finite:
+                    for i in range(n):
+                        if not abs(bus[i]) <= 1.7976931348623157e308:  # NaN or infinite: past the largest double
+                            return tick, STOPPED
+                for i in range(len(self.stops)):
+                    if bus[self.stops[i]] != 0.0:
                         return tick, STOPPED
-            for i in range(len(self.stops)):
-                if bus[self.stops[i]] != 0.0:
-                    return tick, STOPPED
+        except Exception as error:
+            raise ReadError(link.fmu, tick * self.base, error) from error
         return tick, REACHED

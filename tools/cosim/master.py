@@ -37,7 +37,7 @@ from fmpy.fmi2 import (
 from fmpy.logging import addLoggerProxy
 
 from fwmav.components.parameters import FMI_INTEGER_MAX, FMI_INTEGER_MIN
-from fwmav.tools.cosim.exchange import FULL, REACHED, SET_FAILED, STEP_FAILED, STOPPED, Exchange
+from fwmav.tools.cosim.exchange import FULL, REACHED, SET_FAILED, STEP_FAILED, STOPPED, Exchange, ReadError
 from fwmav.tools.cosim.recording import STATUS_COMPLETED, STATUS_ERROR, STATUS_OVERRUN, Recorder, Result, StopRule
 from fwmav.tools.ssp import IDENTIFIER, SspError
 from fwmav.tools.ssp.archive import extract_fmu
@@ -416,8 +416,8 @@ class Master:
         rule = StopRule(columns, self.stop_signals, stop_request, finite=self.check_finite)
         try:  # it reads every FMU's outputs once
             exchange = Exchange(self.fmus, len(columns), base, recorder.block_rows, rule.stops, self.check_finite)
-        except Exception as error:  # an FMU's fmi2GetReal left a Python exception set (pythonfmu's can)
-            raise MasterError(f"the FMUs' outputs cannot be read at t = 0: {type(error).__name__}: {error}") from None
+        except ReadError as error:  # an FMU's fmi2GetReal left a Python exception set (pythonfmu's can)
+            raise MasterError(str(error)) from None
         status, reason, tick = STATUS_COMPLETED, "reached the stop time", 0
         started = time.perf_counter()
         report = max(1, n_ticks // 100)
@@ -434,12 +434,9 @@ class Master:
                     end = min(n_ticks, tick + chunk, (tick // report + 1) * report if progress else n_ticks)
                     try:
                         tick, why = exchange.run(tick, end, self.record_every)
-                    except Exception as error:  # a call left a Python exception set (pythonfmu's fmi2GetReal can)
+                    except ReadError as error:  # a call left a Python exception set (pythonfmu's fmi2GetReal can)
                         tick = max(tick, exchange.recorded)
-                        status, reason = (
-                            STATUS_ERROR,
-                            f"the exchange failed after t = {tick * base:.4f} s: {type(error).__name__}: {error}",
-                        )
+                        status, reason = STATUS_ERROR, str(error)
                         break
                     if why == FULL or (pacer and exchange.filled):  # paced: each row at once, for the idle time
                         recorder.extend(exchange.take())
