@@ -294,7 +294,7 @@ def main(argv: list[str] | None = None) -> int:
         SspError,
         FolderError,
         CampaignError,
-        FileNotFoundError,
+        OSError,  # a full disk, say: the error names the file
         ValueError,
     ) as error:
         if args.debug:

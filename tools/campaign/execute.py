@@ -10,6 +10,7 @@ once more (Dask's `allowed-failures`), then the run is recorded as an error. Ctr
 SIGHUP stop the campaign at once: the runs in flight are lost, every finished one is kept.
 """
 
+import asyncio
 import hashlib
 import logging
 import math
@@ -17,6 +18,8 @@ import os
 import shutil
 import signal
 import sqlite3
+import sys
+import threading
 import time
 import uuid
 from contextlib import contextmanager
@@ -30,14 +33,23 @@ from fwmav.tools.campaign.store import Store
 from fwmav.tools.campaign.worker import fly, held
 from fwmav.tools.cosim.interrupt import EXIT_CODES as SIGNAL_EXIT_CODES
 from fwmav.tools.cosim.interrupt import stop_on_signals
-from fwmav.tools.cosim.master import MasterError, open_fmu, schedule
-from fwmav.tools.cosim.recording import STATUS_COMPLETED, STATUS_ERROR, STATUS_INTERRUPTED, STATUS_RUNNING, write_json
-from fwmav.tools.experiments.resultfolder import FolderError, FolderLock, checked_out, foreign_file
+from fwmav.tools.cosim.master import MasterError, load_slave, open_fmu, schedule
+from fwmav.tools.cosim.recording import (
+    STATUS_COMPLETED,
+    STATUS_ERROR,
+    STATUS_INTERRUPTED,
+    STATUS_RUNNING,
+    write_json,
+    writing,
+)
+from fwmav.tools.experiments.resultfolder import FolderError, FolderLock, checked_out, foreign_file, reserve
 from fwmav.tools.experiments.run import RunError, check_parameters, resolve
 from fwmav.tools.ssp import SspError
 from fwmav.tools.ssp.structure import open_system
 
 KEEP = ("none", "failed", "all")
+POLL_S = 0.05  # s between two looks of a wait (wait_until) at what it waits for and at a stop request
+WORKER_BYTES = 300 << 20  # a worker process (about 120 MB) and the rows of its flight (worker.MEMORY_ROWS)
 ALLOWED_FAILURES = 1  # a run whose worker died is flown once more, then recorded as an error
 REPORTS = ("runs.parquet", "summary.json", "campaign.png")  # each written beside, as NAME.partial, then renamed
 STORE = ("runs.sqlite", "runs.sqlite-wal", "runs.sqlite-shm")
@@ -77,9 +89,7 @@ def campaign(
         raise CampaignError(f"--timeout {timeout!r}: must be a finite number of seconds > 0")
     archive, _ = resolve(spec.target, build_dir)
     out = checked_out(out if out is not None else Path("results") / spec.path.stem)
-    foreign = foreign_file(out, OUTPUTS)
-    if foreign:
-        raise FolderError(f"{out}: holds {foreign!r}, which is not a campaign's; give another --out")
+    _check_folder(out, spec)
     created = [folder for folder in (out, *out.parents) if not folder.exists()]  # removed again if refused
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -93,6 +103,8 @@ def campaign(
         shutil.rmtree(work, ignore_errors=True)
         for name in REPORTS:  # left half-written by a command that was killed
             (out / f"{name}.partial").unlink(missing_ok=True)
+        work.mkdir()
+        reserve(work / "reserve")
         try:
             system = open_system(archive, work / "system")
             stop = spec.stop_time if spec.stop_time is not None else system.stop_time
@@ -100,7 +112,7 @@ def campaign(
                 raise SpecError(f"{spec.path}: stop_time: {archive} has none; give one")
             schedule(system).ticks(stop)
             for index, component in enumerate(system.components):  # as a worker will, before any starts
-                open_fmu(component, work / "checked" / f"fmu{index}")
+                load_slave(component, *open_fmu(component, work / "checked" / f"fmu{index}")).freeLibrary()
         except (SspError, MasterError) as error:
             named = str(error) if str(archive) in str(error) else f"{archive}: {error}"
             raise CampaignError(f"{spec.path}: {named}") from None
@@ -113,7 +125,7 @@ def campaign(
         if store is not None and not store.done():
             store.close()
             store = None
-            if store_created:  # refused before its first run: nothing stays
+            if store_created and not (out / "summary.json").exists():  # refused before its first run: nothing stays
                 for name in STORE:
                     (out / name).unlink(missing_ok=True)
         raise
@@ -125,6 +137,29 @@ def campaign(
         for folder in created:  # the deepest first: those this command made, if left empty
             if folder.is_dir() and not any(folder.iterdir()):
                 folder.rmdir()
+
+
+def _check_folder(out: Path, spec: CampaignSpec):
+    """Refuse a folder that holds what is not a campaign's, or a campaign of another spec (its
+    campaign.toml), or a campaign's results without their store (a copy: they cannot be completed)."""
+    foreign = foreign_file(out, OUTPUTS)
+    if foreign:
+        raise FolderError(f"{out}: holds {foreign!r}, which is not a campaign's; give another --out")
+    made = out / "campaign.toml"
+    try:
+        other = made.exists() and made.read_bytes() != spec.text.encode()
+    except OSError as error:
+        raise FolderError(f"{made}: cannot read it ({error.strerror or error}); give another --out") from None
+    if other:
+        raise FolderError(
+            f"{out}: holds the runs of another spec ({made} is not {spec.path} as written); give another --out"
+        )
+    results = [name for name in REPORTS if (out / name).exists()]
+    if results and not (out / "runs.sqlite").exists():
+        raise FolderError(
+            f"{out}: holds a campaign's {results[0]} without its store runs.sqlite (a copy?), which cannot be "
+            f"completed; give another --out"
+        )
 
 
 def check_runs(spec: CampaignSpec, archive: Path, system) -> list:
@@ -230,7 +265,7 @@ def _fly_campaign(spec, archive, digest, system, stop, runs, store, out, workers
     status, reason, flown, stopped = STATUS_ERROR, "the command failed (see its message)", 0, None
     with stop_on_signals() as request:
         try:
-            with _client(todo, workers, scheduler, out / ".work" / "dask", timeout) as client:
+            with _client(todo, workers, scheduler, out / ".work" / "dask", timeout, request) as client:
                 (out / "campaign.toml").write_text(spec.text)
                 write_json(out / "summary.json", summarize_campaign(store.rows(), spec.varied(), head))
                 if client is not None:
@@ -245,6 +280,7 @@ def _fly_campaign(spec, archive, digest, system, stop, runs, store, out, workers
             # a signal while the cluster starts kills a worker process that cannot ignore it yet, and
             # Dask reports that as its own failure: it is the interruption
         finally:  # whatever stopped it (a signal, a lost scheduler, a full disk), the table is written
+            (out / ".work" / "reserve").unlink(missing_ok=True)  # the room left for it
             if request.signal is not None:
                 status, reason = STATUS_INTERRUPTED, f"stopped by {request.name}"
                 head["signal"] = request.name
@@ -260,12 +296,19 @@ def _report(spec, store, runs, out, head, status, reason, flown, wall_time):
         missing = len(runs) - len(rows)
         reason = f"{missing} runs are not recorded" if missing else "every run is recorded"
         status = STATUS_ERROR if missing else status
+    title = f"{spec.path.name}: {spec.target}, {len(rows)} of {len(runs)} runs"
+    for name, write in (
+        ("runs.parquet", lambda path: store.export(path)),
+        ("campaign.png", lambda path: plot_campaign(rows, spec.axes, title, path)),
+    ):
+        try:
+            write(out / name)
+        except Exception as error:  # the summary says so: status error, the store keeps every run
+            (out / f"{name}.partial").unlink(missing_ok=True)
+            status, reason = STATUS_ERROR, f"cannot write {out / name}: {type(error).__name__}: {error}"
     head.update(status=status, reason=reason, flown_now=flown, wall_time_s=wall_time)
     summary = summarize_campaign(rows, spec.varied(), head)
-    store.export(out / "runs.parquet")
     write_json(out / "summary.json", summary)
-    title = f"{spec.path.name}: {spec.target}, {len(rows)} of {len(runs)} runs"
-    plot_campaign(rows, spec.axes, title, out / "campaign.png")
     return summary
 
 
@@ -287,15 +330,12 @@ def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, to
     progress = Progress(total, total - len(todo))
     try:
         data = client.submit(held, archive.read_bytes(), key=f"fwmav-{token}-archive", pure=False)
-        deadline = time.monotonic() + timeout
-        while not data.done():  # polled, not wait(): a Ctrl-C stops it, and workers that all die as they
-            if request.signal is not None:  # take the archive (the scheduler restarting them) end it
-                return flown, None
-            if time.monotonic() > deadline:
-                raise CampaignError(
-                    f"no worker held the archive within {timeout:g} s (--timeout): do they die at start?"
-                )
-            time.sleep(0.05)
+        wait_until(  # workers that all die as they take it (the scheduler restarting them) end it
+            data.done,
+            timeout,
+            request,
+            f"no worker held the archive within {timeout:g} s (--timeout): do they die at start?",
+        )
         if data.status != "finished":
             raise CampaignError(
                 f"no worker could hold the archive: {type(data.exception()).__name__}: {data.exception()}"
@@ -316,8 +356,11 @@ def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, to
                 _, run = by_key.pop(future.key)
                 if future.status == "error":
                     error = future.exception()
-                    if not isinstance(error, KilledWorker):  # `fly` never raises: the worker cannot run it
-                        raise CampaignError(f"run {run.id}: the worker cannot fly it: {type(error).__name__}: {error}")
+                    if not isinstance(error, KilledWorker):  # `fly` raises only what is not the flight's
+                        raise CampaignError(
+                            f"run {run.id}: its worker cannot fly it ({type(error).__name__}: {error}); "
+                            f"it is not recorded, and the same command flies it again"
+                        )
                     row = {
                         "id": run.id,
                         "seed": run.seed,
@@ -352,25 +395,39 @@ def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, to
     return flown, None
 
 
+def wait_until(done, timeout: float, request, what: str) -> None:
+    """Poll `done()` until it is true; a CampaignError saying `what` after `timeout` s, or naming the
+    signal of a stop request (which its caller then reports as the interruption)."""
+    deadline = time.monotonic() + timeout
+    while not done():
+        if request.signal is not None:
+            raise CampaignError(f"stopped by {request.name}")
+        if time.monotonic() > deadline:
+            raise CampaignError(what)
+        time.sleep(POLL_S)
+
+
 def _keep_files(folder, files, row):
     folder.mkdir(parents=True, exist_ok=True)
     for name, content in files.items():
-        (folder / f"{name}.partial").write_bytes(content)
+        with writing(folder / name):
+            (folder / f"{name}.partial").write_bytes(content)
         os.replace(folder / f"{name}.partial", folder / name)
     write_json(folder / "summary.json", row)
 
 
 @contextmanager
-def _client(todo, workers, scheduler, local_directory, timeout):
+def _client(todo, workers, scheduler, local_directory, timeout, request):
     """A Dask client: on the cluster at `scheduler`, or on a LocalCluster of `workers` processes
-    (default one per core), Dask's files under `local_directory`; None when there is nothing `todo`."""
+    (default one per core), Dask's files under `local_directory`; None when there is nothing `todo`.
+    A stop request ends the wait for an existing cluster."""
     if not todo:
         yield None
         return
     import dask
 
     with dask.config.set({"temporary-directory": str(local_directory)}):  # its scratch space and lock files
-        client, cluster = _connect(workers, scheduler, local_directory, timeout)
+        client, cluster = _connect(workers, scheduler, local_directory, timeout, request)
         try:
             yield client
         finally:
@@ -379,25 +436,22 @@ def _client(todo, workers, scheduler, local_directory, timeout):
                 cluster.close()
 
 
-def _connect(workers, scheduler, local_directory, timeout):
+def _connect(workers, scheduler, local_directory, timeout, request):
     """(client, the LocalCluster or None)."""
+    from multiprocessing import resource_tracker
+
     import dask
     from distributed import Client, LocalCluster
 
     if scheduler:
+        _check_scheduler(scheduler, timeout, request)
+        client = Client(scheduler, timeout=timeout)
         try:
-            client = Client(scheduler, timeout=timeout)
-        except ValueError as error:
-            raise CampaignError(f"--scheduler {scheduler}: not a Dask address (tcp://HOST:PORT): {error}") from None
-        except OSError as error:
-            raise CampaignError(
-                f"--scheduler {scheduler}: no Dask scheduler answered within {timeout:g} s ({error})"
-            ) from None
-        try:
-            client.wait_for_workers(1, timeout=timeout)
-        except (OSError, TimeoutError):
+            what = f"--scheduler {scheduler}: no worker joined it within {timeout:g} s"
+            wait_until(lambda: client.scheduler_info()["workers"], timeout, request, what)
+        except BaseException:
             client.close()
-            raise CampaignError(f"--scheduler {scheduler}: no worker joined it within {timeout:g} s") from None
+            raise
         return client, None
     local = {
         "distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
@@ -405,12 +459,15 @@ def _connect(workers, scheduler, local_directory, timeout):
     }
     # The worker processes start with SIGINT blocked, as the thread that spawns them has it: a Ctrl-C
     # while one starts, before it ignores SIGINT (tools/__init__.py), would kill it with a traceback.
-    # This thread's Ctrl-C waits until the cluster is up, then reaches the command.
+    # This thread's Ctrl-C waits until the cluster is up, then reaches the command. multiprocessing's
+    # resource tracker unblocks SIGINT in the thread that starts it: started here first, before the
+    # block, it does not do so in Dask's thread that spawns the workers (which would inherit that).
+    resource_tracker.ensure_running()
     blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         with dask.config.set(local):
             cluster = LocalCluster(
-                n_workers=workers or os.cpu_count() or 1,
+                n_workers=_local_workers(workers),
                 threads_per_worker=1,
                 processes=True,
                 host="127.0.0.1",
@@ -422,3 +479,56 @@ def _connect(workers, scheduler, local_directory, timeout):
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
     return Client(cluster), cluster
+
+
+def _check_scheduler(address, timeout, request):
+    """Refuse an address where no Dask scheduler answers within `timeout` s: Dask's Client waits for
+    ever on a port that takes the connection and says nothing (a web server), and ignores signals."""
+    from distributed.comm import connect, parse_address
+
+    async def identity():
+        comm = await asyncio.wait_for(connect(address, timeout=timeout), timeout)  # its handshake too
+        try:
+            await comm.write({"op": "identity"})
+            return await asyncio.wait_for(comm.read(), timeout)
+        finally:
+            comm.abort()
+
+    def ask():
+        try:
+            answer["identity"] = asyncio.run(identity())
+        except Exception as error:
+            answer["error"] = error
+
+    answer = {}
+    try:
+        parse_address(address, strict=True)
+    except ValueError as error:
+        raise CampaignError(f"--scheduler {address}: not a Dask address (tcp://HOST:PORT): {error}") from None
+    threading.Thread(target=ask, daemon=True).start()  # a daemon: a signal ends the wait, not the asking
+    silent = f"--scheduler {address}: no Dask scheduler answered within {timeout:g} s"
+    wait_until(lambda: answer, timeout + 1, request, silent)
+    error = answer.get("error")
+    if isinstance(error, asyncio.TimeoutError):
+        raise CampaignError(silent)
+    if error is not None:
+        raise CampaignError(f"{silent} ({type(error).__name__}: {error})")
+    if not isinstance(answer["identity"], dict) or answer["identity"].get("type") != "Scheduler":
+        raise CampaignError(f"--scheduler {address}: what answers there is not a Dask scheduler")
+
+
+def _local_workers(workers):
+    """--workers, or one per core, at most what this machine holds: one per core (a flight keeps one
+    busy) and as many as its free memory holds (WORKER_BYTES each); a capped count is said."""
+    import psutil
+
+    cores = len(os.sched_getaffinity(0))
+    memory = max(1, psutil.virtual_memory().available // WORKER_BYTES)
+    most = min(cores, memory)
+    if workers is not None and workers > most:
+        print(
+            f"fwmav: --workers {workers}: this machine holds {most} ({cores} cores, free memory for {memory}); "
+            f"starting {most}",
+            file=sys.stderr,
+        )
+    return min(workers or most, most)

@@ -113,8 +113,8 @@ def plot_campaign(rows: list[dict], axes, title: str, path: Path):
             panel.set_ylabel(metric, fontsize=8)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    partial = Path(path).with_name(Path(path).name + ".partial.png")
-    fig.savefig(partial, dpi=80)
+    partial = Path(path).with_name(Path(path).name + ".partial")
+    fig.savefig(partial, dpi=80, format="png")
     os.replace(partial, path)
 
 

@@ -38,6 +38,7 @@ import numpy as np
 from fwmav.tools.campaign import CampaignError
 
 MAX_RUNS = 1_000_000  # more only with --force
+MAX_SPEC_BYTES = 1 << 20  # a spec is a short text file
 MOCAP_SEED = "mocap.seed"
 GUST_SEED = "plant.gust_seed"
 DISTRIBUTIONS = {  # name -> (required arguments, optional ones)
@@ -153,8 +154,7 @@ class CampaignSpec:
                 seed = int(rng.integers(0, 2**31)) if self.per_run_seed else None
                 values = dict(fixed)
                 for d in self.draws:
-                    x = d.sample(rng)
-                    values[d.key] = x * nominal[d.key] if d.relative else x
+                    values[d.key] = self._draw(d, rng, nominal, len(runs))
                 gust_seed = int(rng.integers(0, 2**31)) if self.per_run_gust_seed else None
                 overrides = {k: float(v) for k, v in values.items() if "." in k}
                 if seed is not None:
@@ -166,13 +166,32 @@ class CampaignSpec:
                 runs.append(Run(len(runs), seed, gust_seed, values, overrides))
         return runs
 
+    def _draw(self, draw: Draw, rng, nominal: dict, run: int) -> float:
+        """Run `run`'s value of a [random] entry; a SpecError naming it where the draw is no finite number."""
+        try:
+            x = draw.sample(rng)
+            x = x * nominal[draw.key] if draw.relative else x
+        except (OverflowError, ValueError) as error:
+            x = f"{type(error).__name__}: {error}"
+        if not (is_number(x) and math.isfinite(x)):
+            raise SpecError(
+                f"{self.path}: random.{draw.key}: run {run} draws {x}, no finite number; narrow the {draw.distribution}"
+            )
+        return x
+
 
 def read_spec(path: Path | str, force: bool = False) -> CampaignSpec:
     """Read and check a spec's form (the parameters' names and ranges are checked against the
     system by `check_runs`)."""
     path = Path(path)
     try:
-        text = path.read_text()
+        if not path.is_file():  # a device or a pipe would be read for ever, or wait for a writer
+            raise SpecError(f"{path}: not a file" if path.exists() else f"{path}: no such file")
+        with open(path, "rb") as file:
+            data = file.read(MAX_SPEC_BYTES + 1)
+        if len(data) > MAX_SPEC_BYTES:
+            raise SpecError(f"{path}: larger than {MAX_SPEC_BYTES >> 20} MiB; a spec is a short text file")
+        text = data.decode()
     except (OSError, UnicodeDecodeError) as error:
         raise SpecError(f"{path}: cannot read it ({getattr(error, 'strerror', None) or error})") from None
     return parse_spec(text, path, force)
@@ -241,10 +260,16 @@ def _axes(grid, where):
             if "." not in key and len({_kind(value) for value in listed}) > 1:
                 raise SpecError(f"{where}: {label}: the label {key}'s values must all be numbers, or all text")
             for value in listed:
-                if "." in key and not is_number(value):
-                    raise SpecError(f"{where}: {label}: {key} = {value!r}: a parameter's value must be a number")
-                if not isinstance(value, (str, int, float, bool)):
-                    raise SpecError(f"{where}: {label}: {key}: {value!r} is not a number or a label")
+                if "." in key and not (is_number(value) and math.isfinite(value)):
+                    raise SpecError(
+                        f"{where}: {label}: {key} = {value!r}: a parameter's value must be a finite number "
+                        f"(a whole one within 64 bits)"
+                    )
+                if not (isinstance(value, (str, bool)) or (is_number(value) and math.isfinite(value))):
+                    raise SpecError(
+                        f"{where}: {label}: {key} = {value!r}: a label is text, a boolean or a finite number "
+                        f"(a whole one within 64 bits)"
+                    )
             if len(listed) != len(next(iter(values.values()))):
                 raise SpecError(
                     f"{where}: {label}: {key} has {len(listed)} values, the axis' other lists another count"
@@ -315,10 +340,10 @@ def _normal_mass(low, high, mean, std):
 
 
 def is_number(value) -> bool:
-    """A TOML integer or float (not a boolean) that a double holds."""
+    """A TOML float, or a TOML integer (64-bit, as TOML has them; not a boolean)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return False
-    return isinstance(value, float) or abs(value) <= 2**1023
+    return isinstance(value, float) or -(2**63) <= value < 2**63
 
 
 def _kind(value):
@@ -326,4 +351,4 @@ def _kind(value):
 
 
 def _whole(value) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool)
+    return isinstance(value, int) and is_number(value)

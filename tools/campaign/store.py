@@ -35,6 +35,7 @@ class Store:
             self.db.execute("CREATE TABLE IF NOT EXISTS runs (id INTEGER PRIMARY KEY, row TEXT NOT NULL)")
             self.db.commit()
             meta = dict(self.db.execute("SELECT key, value FROM meta"))
+            self.rows()  # every row read once: a damaged store is named now, not mid-campaign
         except sqlite3.DatabaseError as error:
             raise StoreError(f"{self.path}: not a campaign store that can be read ({error})") from None
         if not meta or not self.done():  # a store without runs takes the campaign it is given
@@ -57,12 +58,24 @@ class Store:
 
     def add(self, row: dict):
         """Record a finished run (its dict has an `id`) and commit it."""
-        self.db.execute("INSERT OR REPLACE INTO runs VALUES (?, ?)", (row["id"], json.dumps(row)))
-        self.db.commit()
+        try:
+            self.db.execute("INSERT OR REPLACE INTO runs VALUES (?, ?)", (row["id"], json.dumps(row)))
+            self.db.commit()
+        except sqlite3.Error as error:  # a full disk: the run is not recorded, and flown again
+            raise StoreError(f"{self.path}: cannot record run {row['id']} ({error})") from None
 
     def rows(self) -> list[dict]:
-        """Every recorded run, in id order."""
-        return [json.loads(text) for (text,) in self.db.execute("SELECT row FROM runs ORDER BY id")]
+        """Every recorded run, in id order; a StoreError naming the first row that is not a run's."""
+        rows = []
+        for i, text in self.db.execute("SELECT id, row FROM runs ORDER BY id"):
+            try:
+                row = json.loads(text)
+            except (TypeError, ValueError) as error:
+                raise StoreError(f"{self.path}: run {i}: its row is not JSON ({error})") from None
+            if not isinstance(row, dict) or row.get("id") != i:
+                raise StoreError(f"{self.path}: run {i}: its row is not that run's")
+            rows.append(row)
+        return rows
 
     def export(self, path: Path) -> pa.Table:
         """Write runs.parquet (beside, then renamed: a reader never sees half a file); return the table."""

@@ -5,7 +5,9 @@ with them, each FMU reset (fmi2Reset) between flights: a third to a half of what
 results equal to the bit (benchmarks/campaign_speed.py, tests/test_campaign.py). A flight is
 recorded in memory and written as result.csv only if the campaign keeps it; a flight of at least
 MEMORY_ROWS rows goes to a file in the worker's folder instead. A run that fails is a row
-with its status and reason: nothing a flight does raises out of `fly`.
+with its status and reason: nothing a flight does raises out of `fly`. A failure of the machine (an
+OSError, such as a full disk, or a MemoryError) does: it is no result of the run, which the next
+command flies again.
 """
 
 import shutil
@@ -51,6 +53,9 @@ def fly(archive: bytes, digest: str, stop_time: float, run: Run, keep: str) -> d
                 spill.unlink(missing_ok=True)
         if result.status == STATUS_ERROR:  # an FMU that failed a step is not flown again
             _drop()
+    except (OSError, MemoryError):  # the machine's failure (a full disk), not the flight's: no row, flown again
+        _drop()
+        raise
     except Exception as error:  # a run that cannot fly is a row; the next one loads the FMUs afresh
         _drop()
         row.update(status=STATUS_ERROR, reason=f"{type(error).__name__}: {error}")

@@ -19,6 +19,7 @@ from pathlib import Path
 from fwmav.tools.cosim.hosts import HostRun, base_step_of, output_columns
 from fwmav.tools.cosim.master import MasterError
 from fwmav.tools.cosim.recording import STATUS_COMPLETED, STATUS_ERROR
+from fwmav.tools.ssp.archive import extract_fmu
 
 
 def describe(system, step_size, overrides=None):
@@ -79,6 +80,8 @@ def run_container(
 
     run = HostRun(system, stop_time, stop_signals, recorder, stop_request)
     container = build_container(system, Path(workdir) / "rig.fmu", overrides)
+    # extracted in the run's folder: fmpy's own extraction into $TMPDIR is not removed when a step fails
+    unzipped = extract_fmu(container, Path(workdir) / "rig")
     names = [".".join(c) for c in run.columns]
     seen = {}
 
@@ -107,7 +110,7 @@ def run_container(
     started = time.perf_counter()
     try:
         simulate_fmu(
-            str(container),
+            str(unzipped),
             stop_time=stop_time,
             step_size=run.base,
             output_interval=run.base,

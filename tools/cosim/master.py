@@ -18,6 +18,7 @@ one fmi2DoStep and one fmi2GetReal, on buffers built once. tools.cosim.exchange 
 """
 
 import math
+import os
 import time
 from contextlib import nullcontext
 from ctypes import byref, c_double, c_size_t, c_uint, c_void_p
@@ -163,6 +164,24 @@ def open_fmu(spec, folder):
     return unzipped, description
 
 
+def load_slave(spec, unzipped, description) -> FMU2Slave:
+    """fmpy's FMU2Slave of a component's extracted FMU, its library loaded; a MasterError naming the
+    FMU where it cannot be. fmpy loads it from the library's folder and, when that fails, does not
+    change back: the working folder is put back here, or every relative path after it would be wrong."""
+    folder = os.getcwd()
+    try:
+        return FMU2Slave(
+            guid=description.guid,
+            unzipDirectory=unzipped,
+            modelIdentifier=description.coSimulation.modelIdentifier,
+            instanceName=spec.name,
+        )
+    except Exception as error:  # fmpy's own: its library missing or not loadable here
+        raise MasterError(f"component {spec.name}: {spec.fmu_label or spec.fmu}: cannot be loaded ({error})") from None
+    finally:
+        os.chdir(folder)
+
+
 class _Fmu:
     """One component: its FMU instance and its fixed-size exchange buffers."""
 
@@ -177,17 +196,7 @@ class _Fmu:
             self.description = read_model_description(unzipped)
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.outputs = [v for v in self.description.modelVariables if v.causality == "output" and v.type == "Real"]
-        try:
-            self.slave = FMU2Slave(
-                guid=self.description.guid,
-                unzipDirectory=unzipped,
-                modelIdentifier=self.description.coSimulation.modelIdentifier,
-                instanceName=spec.name,
-            )
-        except Exception as error:  # fmpy's own: its library missing or not loadable here
-            raise MasterError(
-                f"component {spec.name}: {spec.fmu_label or spec.fmu}: cannot be loaded ({error})"
-            ) from None
+        self.slave = load_slave(spec, unzipped, self.description)
         try:
             self.slave.instantiate(callbacks=logger.callbacks, loggingOn=True)  # else pythonfmu drops the messages
         except Exception as error:
@@ -420,7 +429,7 @@ class Master:
         report = max(1, n_ticks // 100)
         chunk = 1 if pacer else CHUNK_TICKS
         try:
-            with pacer.running(lambda: recorder.write_some(PACED_ROWS)) if pacer else nullcontext():
+            with pacer.running(lambda: recorder.write_some(PACED_ROWS), stop_request) if pacer else nullcontext():
                 while tick < n_ticks:
                     if pacer:
                         pacer.wait(tick)

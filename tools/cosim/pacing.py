@@ -27,6 +27,7 @@ import time
 from contextlib import contextmanager
 
 WAKE_AHEAD_S = 200e-6  # sleep until this long before a release, then spin
+SLEEP_SLICE_S = 0.1  # the longest sleep between two looks at a stop request
 IDLE_MARGIN_S = 300e-6  # s: what the background work is taken to cost until it has run once
 SMALLEST_S, BIN_RATIO = 1e-7, 1.005  # the histogram's first bin edge and its bins' ratio
 _LOG_RATIO = math.log(BIN_RATIO)
@@ -76,13 +77,15 @@ class Pacer:
         self.windows: list[tuple[float, float, float]] = []  # (schedule time s, largest execution, largest lateness)
         self._worst_execution = self._worst_lateness = 0.0  # in the window that is open
         self.idle, self.idle_cost = None, IDLE_MARGIN_S  # the background work, and what it last took (s)
+        self.request = None
         self.t0 = None
 
     @contextmanager
-    def running(self, idle=None):
+    def running(self, idle=None, request=None):
         """The paced flight, its clock started at entry: `idle` as its background work, and no
-        garbage collection meanwhile (a real-time loop runs none: a full one stalls tens of ms)."""
-        self.idle = idle
+        garbage collection meanwhile (a real-time loop runs none: a full one stalls tens of ms).
+        A stop request (tools.cosim.interrupt) ends a wait within SLEEP_SLICE_S."""
+        self.idle, self.request = idle, request
         gc.collect()
         gc.disable()
         self.t0 = time.perf_counter()
@@ -105,8 +108,11 @@ class Pacer:
             now = done
         elif self.idle is not None:
             self.idle_cost *= 0.99  # a slow write once does not stop the writing for good
-        if now < release - WAKE_AHEAD_S:
-            time.sleep(release - WAKE_AHEAD_S - now)
+        while now < release - WAKE_AHEAD_S:  # a slow speed's long tick: a signal ends it (the caller sees why)
+            if self.request is not None and self.request.signal is not None:
+                return
+            time.sleep(min(release - WAKE_AHEAD_S - now, SLEEP_SLICE_S))
+            now = time.perf_counter()
         while (now := time.perf_counter()) < release:
             pass
         self.release, self.started = release, now

@@ -10,6 +10,7 @@ so memory stays bounded for any stop time.
 
 import json
 import os
+from contextlib import contextmanager
 from dataclasses import dataclass
 from math import isfinite
 from pathlib import Path
@@ -29,9 +30,20 @@ BLOCK_ROWS = 2000  # rows per flushed block: 1 s of flight at 2 kHz
 KEEP_ROWS = 20_000  # rows kept in memory at full resolution (10 s at 2 kHz, ~8 MB), for the figures
 
 
+@contextmanager
+def writing(path: Path):
+    """Writes to `path` within: an OSError names it (a write to a full disk names no file)."""
+    try:
+        yield
+    except OSError as error:
+        if error.filename is None:
+            raise OSError(error.errno, error.strerror, str(path)) from None
+        raise
+
+
 def save_csv(path: Path, columns: list, data: np.ndarray):
     """A result.csv of rows held in memory, the same to the byte as the Recorder writes it."""
-    with open(path, "w") as file:
+    with writing(path), open(path, "w") as file:
         file.write(",".join(columns) + "\n" + csv_lines(data))
 
 
@@ -67,9 +79,10 @@ class Recorder:
         """Called by the host once it knows its columns ("time" first)."""
         self.columns = list(columns)
         if self.path is not None:
-            self.file = open(self.path, "w")
-            self.file.write(",".join(self.columns) + "\n")
-            self.file.flush()
+            with writing(self.path):
+                self.file = open(self.path, "w")
+                self.file.write(",".join(self.columns) + "\n")
+                self.file.flush()
         for observer in self.observers:
             observer.open(self.columns)
 
@@ -121,8 +134,9 @@ class Recorder:
 
     def _to_file(self, block):
         if self.file is not None:
-            self.file.write(csv_lines(block))  # formatted whole, one write: a kill leaves no half line
-            self.file.flush()
+            with writing(self.path):
+                self.file.write(csv_lines(block))  # formatted whole, one write: a kill leaves no half line
+                self.file.flush()
 
     def _observe(self, block):
         for observer in self.observers:
@@ -163,7 +177,8 @@ class Recorder:
     def close(self):
         self.flush()
         if self.file is not None:
-            self.file.close()
+            with writing(self.path):
+                self.file.close()
             self.file = None
 
 
@@ -218,5 +233,10 @@ def write_json(path: Path, data: dict):
         return [finite(v) for v in x] if isinstance(x, (list, tuple)) else x
 
     partial = Path(path).with_name(Path(path).name + ".partial")
-    partial.write_text(json.dumps(finite(data), indent=2, allow_nan=False) + "\n")
+    try:
+        with writing(path):
+            partial.write_text(json.dumps(finite(data), indent=2, allow_nan=False) + "\n")
+    except OSError:
+        partial.unlink(missing_ok=True)
+        raise
     os.replace(partial, path)

@@ -18,9 +18,21 @@ import sys
 import time
 from pathlib import Path
 
+from fwmav.tools.cosim.recording import writing
+
+RESERVE_BYTES = 1 << 20  # held on a result folder's disk while it is written, for the files written last
+
 
 class FolderError(Exception):
     """The result folder cannot be used; the message names it."""
+
+
+def reserve(path: Path) -> Path:
+    """Hold RESERVE_BYTES of the disk in the file `path`; removed before the last files are written, it
+    leaves them room on a disk that the flights filled (summary.json then says what happened)."""
+    with writing(path), open(path, "wb") as file:
+        os.posix_fallocate(file.fileno(), 0, RESERVE_BYTES)
+    return path
 
 
 def checked_out(out: Path | str) -> Path:
@@ -58,6 +70,7 @@ class ResultFolder:
         self.path = self.out.with_name(self.out.name + ".partial")
         self.work = (self.path / ".work").absolute()  # fmpy makes file URIs of the paths in it
         self.lock = FolderLock(self.out)
+        self.started = False  # set when the flight starts: an exception before leaves nothing
 
     def __enter__(self):
         try:
@@ -71,7 +84,12 @@ class ResultFolder:
                 aside = _free_name(self.out, "unfinished")
                 self.path.rename(aside)
                 print(f"fwmav: {self.path} was left by a run that did not finish; moved to {aside}", file=sys.stderr)
-            self.work.mkdir(parents=True)
+            try:
+                self.work.mkdir(parents=True)
+                reserve(self.work / "reserve")
+            except OSError:
+                shutil.rmtree(self.path, ignore_errors=True)
+                raise
         except OSError as error:
             self.lock.release()
             raise FolderError(f"{self.out}: cannot write there ({error.strerror})") from None
@@ -106,8 +124,14 @@ class ResultFolder:
         """A run refused before time 0: nothing of it stays, OUT/ is untouched."""
         shutil.rmtree(self.path, ignore_errors=True)
 
+    def room(self):
+        """Free the disk space held for the files written last (`reserve`)."""
+        (self.work / "reserve").unlink(missing_ok=True)
+
     def __exit__(self, kind, error, trace):
-        if self.path.exists():  # not committed: a crash; keep what it wrote
+        if kind is not None and not self.started:  # refused before time 0
+            self.discard()
+        elif self.path.exists():  # not committed: a crash; keep what it wrote
             shutil.rmtree(self.work, ignore_errors=True)
         self.lock.release()
         return False

@@ -22,7 +22,7 @@ from fwmav.tools.analysis.wingbeat import flight_window, oscillation, plot_wingb
 from fwmav.tools.build import ROOT, build_examples, build_fmus
 from fwmav.tools.cosim.interrupt import EXIT_CODES as SIGNAL_EXIT_CODES
 from fwmav.tools.cosim.interrupt import stop_on_signals
-from fwmav.tools.cosim.master import Master, MasterError, schedule
+from fwmav.tools.cosim.master import MAX_SECONDS, Master, MasterError, schedule
 from fwmav.tools.cosim.pacing import Pacer, plot_timing
 from fwmav.tools.cosim.recording import (
     STATUS_ERROR,
@@ -225,7 +225,6 @@ def run(
             if fmus:
                 archive, deviation = _replace(archive, fmus, overrides, folder)
         except (ReplacementError, SspError) as error:
-            folder.discard()
             raise RunError(str(error)) from None
         try:
             system = open_system(archive, folder.work)
@@ -247,13 +246,18 @@ def run(
                 raise RunError(f"{archive}: no stop time (give --stop-time)")
             plan = schedule(system, base_step)
             plan.ticks(stop)
+            if realtime and stop / (speed or 1.0) > MAX_SECONDS:
+                raise RunError(
+                    f"--speed {speed!r}: the {stop:g}-s flight would take {stop / speed:g} s of wall time, "
+                    f"more than {MAX_SECONDS:g} s"
+                )
             pacer = Pacer(plan.base, speed or 1.0, max_overruns) if realtime else None
             check_parameters(given, system, overrides)
         except (SspError, MasterError, RunError) as error:
-            folder.discard()
             raise _naming(error, given) from None
         figures = FlightFigures()
         recorder = Recorder(folder.path / "result.csv", [figures, *([deviation] if deviation else [])])
+        folder.started = True
         try:
             request.urgent = True
             result = _fly(
@@ -277,10 +281,11 @@ def run(
             raise _naming(error, given) from None
         except KeyboardInterrupt:  # a second signal, within a step
             result = recorder.abort(STATUS_INTERRUPTED, f"stopped by {request.name} twice, within a step")
-        except OSError as error:  # result.csv cannot be written (disk full)
-            result = recorder.abort(STATUS_ERROR, f"cannot write {folder.path}: {error.strerror or error}")
+        except Exception as error:  # result.csv cannot be written (a full disk: the error names it), or a bug
+            result = recorder.abort(STATUS_ERROR, f"{type(error).__name__}: {error}")
         finally:
             request.urgent = False
+        folder.room()
         if request.signal is not None and result.status in (STATUS_ERROR, STATUS_INTERRUPTED):
             result.status = STATUS_INTERRUPTED  # an FMU that the second signal stopped fails
         if progress:
