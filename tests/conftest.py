@@ -7,6 +7,7 @@ not hosts"` is the quick suite.
 """
 
 import importlib
+import os
 import sqlite3
 import subprocess
 import sys
@@ -85,3 +86,32 @@ def wait_for_runs():
         raise AssertionError(f"{store}: fewer than {count} runs after {timeout} s")
 
     return wait
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """`small_disk(commands, size, fill)`: run the shell `commands` as root in a private mount namespace,
+    on a tmpfs of `size` ("20m") mounted at $DISK and filled with `fill` ("11M") bytes of zeros
+    ($DISK/filler); $PY is this Python. Returns the new folder $COPY into which $DISK, less the filler,
+    is copied back at the end. Skipped, with the reason, where such a file system cannot be made."""
+    disk = tmp_path / "mnt"
+    disk.mkdir()
+    env = {**os.environ, "DISK": str(disk), "PY": sys.executable}
+    probe = subprocess.run(["unshare", "-m", "sh", "-c", 'mount -t tmpfs -o size=1m tmpfs "$DISK"'],
+                           env=env, capture_output=True, text=True)  # fmt: skip
+    if probe.returncode != 0:
+        pytest.skip(f"no tmpfs in a private mount namespace here (unshare -m, as root): {probe.stderr.strip()}")
+
+    def run(commands, size, fill):
+        copy = tmp_path / f"disk{len(list(tmp_path.glob('disk*')))}"
+        copy.mkdir()
+        script = (
+            f'mount -t tmpfs -o size={size} tmpfs "$DISK" && head -c {fill} /dev/zero > "$DISK/filler" && '
+            f'{{ {commands}\n}}; rm -f "$DISK/filler"; cp -a "$DISK/." "$COPY/"'
+        )
+        done = subprocess.run(["unshare", "-m", "sh", "-c", script], env={**env, "COPY": str(copy)},
+                              capture_output=True, text=True, timeout=300)  # fmt: skip
+        assert done.returncode == 0, done.stderr
+        return copy
+
+    return run

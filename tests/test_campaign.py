@@ -188,6 +188,23 @@ REFUSALS = {
         '[grid.x]\nid = [1, 2]\n"plant.m" = [7e-5, 8e-5]',
         "grid.x: the label 'id' is a field of every run's row",
     ),
+    "a whole number no TOML integer holds": (
+        '[grid]\n"mocap.latency" = [99999999999999999999]',
+        "grid.mocap.latency: mocap.latency = 99999999999999999999: a parameter's value must be a finite number",
+    ),
+    "a label no TOML integer holds": (
+        '[grid.x]\nsize = [99999999999999999999]\n"plant.m" = [7e-5]',
+        "grid.x: size = 99999999999999999999: a label is text, a boolean or a finite number",
+    ),
+    "a label that is not finite": ('[grid.x]\nsize = [nan]\n"plant.m" = [7e-5]', "grid.x: size = nan: a label is"),
+    "a log-normal whose draws overflow": (
+        'runs = 20\n[random]\n"plant.J1" = {distribution = "lognormal", median = 1.0, sigma = 1000, relative = true}',
+        "random.plant.J1: run 13 draws OverflowError: math range error, no finite number; narrow the lognormal",
+    ),
+    "a uniform wider than a double": (
+        '[random]\n"plant.tau_offset1" = {distribution = "uniform", low = -1.7e308, high = 1.7e308}',
+        "random.plant.tau_offset1: run 0 draws OverflowError",
+    ),
     "a label of numbers and text": (
         '[grid.x]\nsize = [1, "big"]\n"plant.m" = [7e-5, 8e-5]',
         "grid.x: the label size's values must all be numbers, or all text",

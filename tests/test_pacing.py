@@ -84,6 +84,7 @@ def test_past_its_overload_limit_a_paced_run_halts_as_overrun_and_keeps_its_file
         ({"realtime": True, "speed": 0.0}, "--speed 0.0: must be a finite number > 0"),
         ({"realtime": True, "speed": math.inf}, "--speed inf"),
         ({"realtime": True, "max_overruns": -1}, "--max-overruns -1: must be a whole number >= 0"),
+        ({"realtime": True, "speed": 1e-300}, "--speed 1e-300: the 0.01-s flight would take 1e\\+298 s of wall time"),
     ],
 )
 def test_the_paced_options_are_refused_by_name_before_time_0(build_dir, tmp_path, options, message):

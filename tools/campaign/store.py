@@ -29,6 +29,16 @@ class Store:
         self.path = Path(path)
         try:
             self.db = sqlite3.connect(self.path)
+        except sqlite3.Error as error:
+            raise StoreError(f"{self.path}: cannot open it as a campaign store ({error})") from None
+        try:
+            self._open(spec_text, digest)
+        except BaseException:
+            self.db.close()  # else its -wal and -shm files stay beside it
+            raise
+
+    def _open(self, spec_text, digest):
+        try:
             self.db.execute("PRAGMA journal_mode=WAL")
             self.db.execute("PRAGMA synchronous=NORMAL")  # WAL: a committed row survives the process
             self.db.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
@@ -36,17 +46,20 @@ class Store:
             self.db.commit()
             meta = dict(self.db.execute("SELECT key, value FROM meta"))
             self.rows()  # every row read once: a damaged store is named now, not mid-campaign
+            if not meta or not self.done():  # a store without runs takes the campaign it is given
+                self.db.executemany(
+                    "INSERT OR REPLACE INTO meta VALUES (?, ?)", [("spec", spec_text), ("archive", digest)]
+                )
+                self.db.commit()
+                return
         except sqlite3.DatabaseError as error:
             raise StoreError(f"{self.path}: not a campaign store that can be read ({error})") from None
-        if not meta or not self.done():  # a store without runs takes the campaign it is given
-            self.db.executemany("INSERT OR REPLACE INTO meta VALUES (?, ?)", [("spec", spec_text), ("archive", digest)])
-            self.db.commit()
-        elif meta.get("spec") != spec_text:
+        if meta.get("spec") != spec_text:
             raise StoreError(
                 f"{self.path.parent}: holds the runs of another spec (not this one as written); "
                 f"give another --out, or the spec it was started with"
             )
-        elif meta.get("archive") != digest:
+        if meta.get("archive") != digest:
             raise StoreError(
                 f"{self.path.parent}: its runs were flown with other FMUs (archive sha256 {meta['archive'][:12]}, "
                 f"now {digest[:12]}); give another --out, so that one table holds one build"

@@ -151,9 +151,10 @@ def open_fmu(spec, folder):
     label = spec.fmu_label or str(spec.fmu)
     try:
         unzipped = str(extract_fmu(spec.fmu, folder, label))
-        description = read_model_description(unzipped)  # from the folder: its size was checked
     except SspError as error:
         raise MasterError(f"component {spec.name}: {error}") from None
+    try:
+        description = read_model_description(unzipped)  # from the folder: its size was checked
     except Exception as error:
         raise MasterError(f"component {spec.name}: cannot read FMU {label}: {error}") from None
     if description.coSimulation is None:

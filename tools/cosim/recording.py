@@ -80,9 +80,8 @@ class Recorder:
         self.columns = list(columns)
         if self.path is not None:
             with writing(self.path):
-                self.file = open(self.path, "w")
-                self.file.write(",".join(self.columns) + "\n")
-                self.file.flush()
+                self.file, self.size = open(self.path, "wb", buffering=0), 0
+            self._write(",".join(self.columns) + "\n")
         for observer in self.observers:
             observer.open(self.columns)
 
@@ -134,9 +133,20 @@ class Recorder:
 
     def _to_file(self, block):
         if self.file is not None:
-            with writing(self.path):
-                self.file.write(csv_lines(block))  # formatted whole, one write: a kill leaves no half line
-                self.file.flush()
+            self._write(csv_lines(block))  # formatted whole, one write: a kill leaves no half line
+
+    def _write(self, text: str):
+        """Append whole lines to result.csv, unbuffered; a write that fails (a full disk) leaves none of them."""
+        data = text.encode()
+        with writing(self.path):
+            try:
+                left = memoryview(data)
+                while left:
+                    left = left[self.file.write(left) :]
+            except OSError:
+                os.ftruncate(self.file.fileno(), self.size)
+                raise
+        self.size += len(data)
 
     def _observe(self, block):
         for observer in self.observers:
@@ -168,17 +178,12 @@ class Recorder:
         except OSError:
             self.pending = []
         end = float(self.last[0]) if self.last is not None else 0.0
-        try:
-            return self.finish(status, end, reason, 0.0)
-        except OSError:  # closing flushes the file's buffer, which may not fit either
-            self.file = None
-            return self.finish(status, end, reason, 0.0)
+        return self.finish(status, end, reason, 0.0)
 
     def close(self):
         self.flush()
         if self.file is not None:
-            with writing(self.path):
-                self.file.close()
+            self.file.close()
             self.file = None
 
 

@@ -1,6 +1,7 @@
 """Zip archives (an .ssp, the FMUs inside it) as untrusted input: extracted and rewritten in
 streamed chunks within size limits, every member's path checked first (docs/ssp.md)."""
 
+import errno
 import hashlib
 import io
 import os
@@ -88,6 +89,15 @@ def _stream(z, info, sink, where, parsed, total):
 # what reading a damaged member can raise: bad CRC, truncated or corrupt data, encryption,
 # an unsupported compression method, a file that cannot be written
 _MEMBER_ERRORS = (zipfile.BadZipFile, zlib.error, EOFError, RuntimeError, NotImplementedError, OSError)
+MACHINE_ERRNOS = (errno.ENOSPC, errno.EDQUOT, errno.EIO)  # a full or failing disk: no fault of the archive
+
+
+def _member_error(error, where, name, doing, target):
+    """What a member that cannot be extracted or copied raises: an OSError naming the file written
+    when the disk is full (the machine's failure), else an SspError naming the member."""
+    if isinstance(error, OSError) and error.errno in MACHINE_ERRNOS:
+        return OSError(error.errno, error.strerror, str(target))
+    return SspError(f"{where}: member {shown(name)} cannot be {doing} ({error})")
 
 
 def _extract(archive, folder, where, kind, parsed):
@@ -119,7 +129,7 @@ def _extract(archive, folder, where, kind, parsed):
                 except _MEMBER_ERRORS as error:
                     if target.is_file() and not target.is_symlink():
                         target.unlink()
-                    raise SspError(f"{where}: member {shown(info.filename)} cannot be extracted ({error})") from None
+                    raise _member_error(error, where, info.filename, "extracted", target) from None
     except zipfile.BadZipFile as error:
         raise SspError(f"{where}: not a valid {kind} ({error})") from None
     return folder
@@ -330,4 +340,4 @@ def _write(zin, members, target, where, changed, added=None):
                 with zout.open(copy, "w", force_zip64=info.file_size >= zipfile.ZIP64_LIMIT) as sink:
                     total = _stream(zin, info, sink, where, _ssp_parsed, total)
             except _MEMBER_ERRORS as error:
-                raise SspError(f"{where}: member {shown(info.filename)} cannot be copied ({error})") from None
+                raise _member_error(error, where, info.filename, "copied", target) from None
