@@ -179,6 +179,7 @@ REFUSALS = {
     ),
     "a seed varied with per-run seeds": ('[grid]\n"mocap.seed" = [1, 2]', "mocap.seed varies in the spec"),
     "not TOML": ("runs = = 3", "not a TOML file"),
+    "TOML nested too deeply": ("x = " + "[" * 50_000, "not a TOML file a spec can be: its arrays or tables nest"),
     "a number no double holds": (f'[grid]\n"plant.m" = [{10**400}]', "grid.plant.m: plant.m = 1000"),
     "a relative draw of a parameter that is 0": (
         '[random]\n"plant.tau_offset1" = {distribution = "normal", mean = 1.0, std = 0.1, relative = true}',

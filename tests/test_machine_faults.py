@@ -55,6 +55,16 @@ def test_a_full_disk_ends_a_run_in_error_keeping_every_whole_row_and_refuses_one
     assert sorted(p.name for p in disk.iterdir()) == ["err.txt", "rc"]
 
 
+@pytest.mark.hosts("container")
+def test_a_container_that_a_full_disk_cannot_hold_is_refused_leaving_nothing(small_disk, build_dir):
+    fly = '"$PY" -m fwmav.tools.cli run robobee-hover --stop-time 0.1 --host container --out "$DISK/o"'
+    fly += f" --build {build_dir}"
+    disk = small_disk(f'{fly} 2> "$DISK/err.txt"; echo $? > "$DISK/rc"', "20m", "13M")
+    err = (disk / "err.txt").read_text()
+    assert (disk / "rc").read_text() == "1\n" and "No space left on device" in err and "/o.partial/.work/" in err, err
+    assert sorted(p.name for p in disk.iterdir()) == ["err.txt", "rc"]
+
+
 @pytest.mark.slow
 def test_a_full_disk_is_no_runs_result_and_the_same_command_flies_them_again(small_disk, build_dir, tmp_path):
     spec = write(tmp_path / "full.toml", 'target = "robobee-hover"\nstop_time = 1.0\nruns = 6\n')

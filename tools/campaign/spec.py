@@ -203,6 +203,8 @@ def parse_spec(text: str, path: Path, force: bool = False) -> CampaignSpec:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise SpecError(f"{path}: not a TOML file: {error}") from None
+    except RecursionError:  # tomllib reads nested arrays and tables recursively
+        raise SpecError(f"{path}: not a TOML file a spec can be: its arrays or tables nest too deeply") from None
     where = str(path)
     unknown = sorted(set(data) - TOP_LEVEL)
     if unknown:

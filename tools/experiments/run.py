@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fwmav.components.parameters import FMI_INTEGER_MAX
 from fwmav.components.registry import REGISTRY, shared_parameters
 from fwmav.components.rig import defaults
 from fwmav.tools.analysis.metrics import NEEDED, STATUS_FELL, STATUS_GROUNDED, FlightFigures, summarize
@@ -187,8 +188,8 @@ def run(
     for option, value in (("--stop-time", stop_time), ("--base-step", base_step)):
         if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise RunError(f"{option} {value!r}: must be a finite number of seconds > 0")
-    if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
-        raise RunError(f"--record-every {record_every!r}: must be a whole number >= 1")
+    if isinstance(record_every, bool) or not isinstance(record_every, int) or not 1 <= record_every <= FMI_INTEGER_MAX:
+        raise RunError(f"--record-every {record_every!r}: must be a whole number from 1 to {FMI_INTEGER_MAX}")
     if not realtime and (speed is not None or max_overruns is not None):
         raise RunError("--speed and --max-overruns are options of the paced mode: add --realtime")
     if realtime and host != "fmpy":
@@ -279,10 +280,15 @@ def run(
             recorder.close()
             folder.discard()
             raise _naming(error, given) from None
-        except KeyboardInterrupt:  # a second signal, within a step
-            result = recorder.abort(STATUS_INTERRUPTED, f"stopped by {request.name} twice, within a step")
-        except Exception as error:  # result.csv cannot be written (a full disk: the error names it), or a bug
-            result = recorder.abort(STATUS_ERROR, f"{type(error).__name__}: {error}")
+        except (KeyboardInterrupt, Exception) as error:
+            if recorder.columns is None:  # before time 0 (a container that a full disk cannot hold): nothing stays
+                recorder.close()
+                folder.discard()
+                raise
+            if isinstance(error, KeyboardInterrupt):  # a second signal, within a step
+                result = recorder.abort(STATUS_INTERRUPTED, f"stopped by {request.name} twice, within a step")
+            else:  # result.csv cannot be written (a full disk: the error names it), or a bug
+                result = recorder.abort(STATUS_ERROR, f"{type(error).__name__}: {error}")
         finally:
             request.urgent = False
         folder.room()
