@@ -540,13 +540,16 @@ def crasher(tmp_path, monkeypatch):
 
 
 @pytest.mark.slow
-def test_a_run_that_kills_its_worker_is_flown_once_more_then_recorded_as_an_error(tmp_path, crasher):
+def test_a_run_that_kills_its_worker_is_flown_once_more_then_left_unrecorded_for_the_next_command(tmp_path, crasher):
+    """A worker that dies may be the run's crash or the machine's (killed, out of memory): no result of the run."""
     spec = write_spec(tmp_path, f'target = "{crasher}"\nstop_time = 0.05\n[grid]\n"crasher.crash" = [0, 1, 0]\n')
     summary, out = campaign(spec, tmp_path / "out", workers=2, build_dir=tmp_path / "build")
     rows = pq.read_table(out / "runs.parquet").to_pylist()
-    assert [row["status"] for row in rows] == ["completed", "error", "completed"]
-    assert "its worker died each time it was flown" in rows[1]["reason"]
-    assert summary["status"] == "completed" and summary["counts"] == {"completed": 2, "error": 1}
+    assert [(row["id"], row["status"]) for row in rows] == [(0, "completed"), (2, "completed")]
+    assert summary["status"] == "error" and summary["lost_runs"] == [1] and summary["counts"] == {"completed": 2}
+    assert "1 runs are not recorded: runs 1 lost their worker each time they flew" in summary["reason"]
+    again, _ = campaign(spec, tmp_path / "out", workers=1, build_dir=tmp_path / "build")
+    assert again["flown_now"] == 0 and again["lost_runs"] == [1]  # flown again, lost again
 
 
 @pytest.mark.slow

@@ -6,7 +6,8 @@ existing cluster (`--scheduler`) flies one task per run (tools/campaign/worker.p
 run is committed to OUT/runs.sqlite at once (tools/campaign/store.py); at the end, and whenever
 the command stops, OUT/runs.parquet, summary.json and campaign.png are written from it. The same
 command on the same folder flies only the runs it lacks. A worker that dies has its run flown
-once more (Dask's `allowed-failures`), then the run is recorded as an error. Ctrl-C, SIGTERM and
+once more (Dask's `allowed-failures`), then the run is left unrecorded (the machine may have failed,
+not the run), named in summary.json's `lost_runs`, for the same command to fly again. Ctrl-C, SIGTERM and
 SIGHUP stop the campaign at once: the runs in flight are lost, every finished one is kept.
 """
 
@@ -260,6 +261,7 @@ def _fly_campaign(spec, archive, digest, system, stop, runs, store, out, workers
         "scheduler": scheduler or "local",
         "workers": None,
         "wall_time_s": None,
+        "lost_runs": [],  # the ids of runs whose worker died each time it flew them: not recorded
     }
     started = time.perf_counter()
     status, reason, flown, stopped = STATUS_ERROR, "the command failed (see its message)", 0, None
@@ -271,7 +273,18 @@ def _fly_campaign(spec, archive, digest, system, stop, runs, store, out, workers
                 if client is not None:
                     head["workers"] = len(client.scheduler_info()["workers"])
                     flown, stopped = _fly_runs(
-                        client, archive, digest, stop, todo, keep, store, out, request, len(runs), timeout
+                        client,
+                        archive,
+                        digest,
+                        stop,
+                        todo,
+                        keep,
+                        store,
+                        out,
+                        request,
+                        len(runs),
+                        timeout,
+                        head["lost_runs"],
                     )
                 status, reason = stopped or (STATUS_COMPLETED, "")
         except Exception:
@@ -293,8 +306,13 @@ def _report(spec, store, runs, out, head, status, reason, flown, wall_time):
     """runs.parquet, summary.json and campaign.png from the store; the summary."""
     rows = store.rows()
     if status == STATUS_COMPLETED:
-        missing = len(runs) - len(rows)
+        missing, lost = len(runs) - len(rows), head["lost_runs"]
         reason = f"{missing} runs are not recorded" if missing else "every run is recorded"
+        if lost:
+            reason += (
+                f": runs {', '.join(map(str, sorted(lost)))} lost their worker each time they flew (a crash in an "
+                f"FMU, or the machine: killed, out of memory); the same command flies them again"
+            )
         status = STATUS_ERROR if missing else status
     title = f"{spec.path.name}: {spec.target}, {len(rows)} of {len(runs)} runs"
     for name, write in (
@@ -319,9 +337,10 @@ def exit_code(summary: dict) -> int:
     return 0 if summary["status"] == STATUS_COMPLETED else 1
 
 
-def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, total, timeout):
+def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, total, timeout, lost):
     """Submit every run, record each as it finishes; return (runs recorded, None or (status, reason)).
-    timeout: s for a worker to hold the archive."""
+    timeout: s for a worker to hold the archive; lost: the list to which the ids of runs whose worker
+    died each time it flew them are added (not recorded: that may be the machine's failure)."""
     from distributed import as_completed
     from distributed.scheduler import KilledWorker
 
@@ -361,16 +380,8 @@ def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, to
                             f"run {run.id}: its worker cannot fly it ({type(error).__name__}: {error}); "
                             f"it is not recorded, and the same command flies it again"
                         )
-                    row = {
-                        "id": run.id,
-                        "seed": run.seed,
-                        "gust_seed": run.gust_seed,
-                        **run.values,
-                        "status": STATUS_ERROR,
-                        "reason": "its worker died each time it was flown, as often as the scheduler's "
-                        "allowed-failures lets (a crash in an FMU, or killed)",
-                        "files": {},
-                    }
+                    lost.append(run.id)  # as often as the scheduler's allowed-failures lets
+                    continue
                 elif future.status == "lost":  # its result went with a worker that died: flown again
                     by_key[future.key] = (future, run)
                     pending.add(future)
