@@ -308,3 +308,8 @@ def test_a_copied_campaign_folder_is_refused_for_another_spec_and_for_its_own(bu
     assert "holds a campaign's runs.parquet without its store runs.sqlite" in capsys.readouterr().err
     assert sorted(p.name for p in copied.iterdir()) == ["campaign.toml", "runs.parquet", "summary.json"]
     assert (copied / "runs.parquet").read_bytes() == b"PAR1"
+    endless = tmp_path / "endless"  # its campaign.toml was read whole: for ever
+    endless.mkdir()
+    (endless / "campaign.toml").symlink_to("/dev/zero")
+    assert main(campaign_argv(same, endless, build_dir)) == 1
+    assert f"{endless}/campaign.toml: not a file" in capsys.readouterr().err

@@ -23,7 +23,7 @@ import sys
 import threading
 import time
 import uuid
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
 from fwmav.components.registry import REGISTRY
@@ -51,7 +51,7 @@ from fwmav.tools.ssp.structure import open_system
 KEEP = ("none", "failed", "all")
 POLL_S = 0.05  # s between two looks of a wait (wait_until) at what it waits for and at a stop request
 WORKER_BYTES = 300 << 20  # a worker process (about 120 MB) and the rows of its flight (worker.MEMORY_ROWS)
-ALLOWED_FAILURES = 1  # a run whose worker died is flown once more, then recorded as an error
+ALLOWED_FAILURES = 1  # a run whose worker died is flown once more, then left unrecorded (lost_runs)
 REPORTS = ("runs.parquet", "summary.json", "campaign.png")  # each written beside, as NAME.partial, then renamed
 STORE = ("runs.sqlite", "runs.sqlite-wal", "runs.sqlite-shm")
 OUTPUTS = (
@@ -146,9 +146,12 @@ def _check_folder(out: Path, spec: CampaignSpec):
     foreign = foreign_file(out, OUTPUTS)
     if foreign:
         raise FolderError(f"{out}: holds {foreign!r}, which is not a campaign's; give another --out")
-    made = out / "campaign.toml"
+    made, text = out / "campaign.toml", spec.text.encode()
     try:
-        other = made.exists() and made.read_bytes() != spec.text.encode()
+        if made.exists() and not made.is_file():  # a device or a pipe: read for ever, or waited on
+            raise FolderError(f"{made}: not a file; give another --out")
+        with open(made, "rb") if made.exists() else nullcontext() as file:
+            other = file is not None and file.read(len(text) + 1) != text
     except OSError as error:
         raise FolderError(f"{made}: cannot read it ({error.strerror or error}); give another --out") from None
     if other:
