@@ -420,13 +420,14 @@ def start_scheduler(folder, log):
     scheduler = dask_process("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
                              "--scheduler-file", str(path), log=log)  # fmt: skip
     deadline = time.monotonic() + 60
-    while not path.exists() and time.monotonic() < deadline:
-        time.sleep(0.1)
-    try:
-        return scheduler, json.loads(path.read_text())["address"]
-    except (OSError, ValueError, KeyError):
-        end_cluster([scheduler])
-        raise
+    while True:  # the file may be there and not yet written (a race seen once in a whole suite)
+        try:
+            return scheduler, json.loads(path.read_text())["address"]
+        except (OSError, ValueError, KeyError):
+            if time.monotonic() > deadline:
+                end_cluster([scheduler])
+                raise
+            time.sleep(0.1)
 
 
 def end_cluster(processes, grace=20.0):
