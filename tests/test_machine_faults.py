@@ -56,10 +56,11 @@ def test_a_full_disk_ends_a_run_in_error_keeping_every_whole_row_and_refuses_one
 
 
 @pytest.mark.hosts("container")
-def test_a_container_that_a_full_disk_cannot_hold_is_refused_leaving_nothing(small_disk, build_dir):
+@pytest.mark.parametrize("fill", ["13M", "9M"])  # full as the FMUs are checked, or as the container is built
+def test_a_container_that_a_full_disk_cannot_hold_is_refused_leaving_nothing(small_disk, build_dir, fill):
     fly = '"$PY" -m fwmav.tools.cli run robobee-hover --stop-time 0.1 --host container --out "$DISK/o"'
     fly += f" --build {build_dir}"
-    disk = small_disk(f'{fly} 2> "$DISK/err.txt"; echo $? > "$DISK/rc"', "20m", "13M")
+    disk = small_disk(f'{fly} 2> "$DISK/err.txt"; echo $? > "$DISK/rc"', "20m", fill)
     err = (disk / "err.txt").read_text()
     assert (disk / "rc").read_text() == "1\n" and "No space left on device" in err and "/o.partial/.work/" in err, err
     assert sorted(p.name for p in disk.iterdir()) == ["err.txt", "rc"]

@@ -78,10 +78,10 @@ def run_container(
     from fmpy import simulate_fmu
     from fmpy.fmi1 import FMICallException
 
-    run = HostRun(system, stop_time, stop_signals, recorder, stop_request)
-    container = build_container(system, Path(workdir) / "rig.fmu", overrides)
+    container = build_container(system, Path(workdir) / "rig.fmu", overrides)  # before time 0, as the recorder opens
     # extracted in the run's folder: fmpy's own extraction into $TMPDIR is not removed when a step fails
     unzipped = extract_fmu(container, Path(workdir) / "rig")
+    run = HostRun(system, stop_time, stop_signals, recorder, stop_request)
     names = [".".join(c) for c in run.columns]
     seen = {}
 
