@@ -180,6 +180,7 @@ REFUSALS = {
     ),
     "a seed varied with per-run seeds": ('[grid]\n"mocap.seed" = [1, 2]', "mocap.seed varies in the spec"),
     "not TOML": ("runs = = 3", "not a TOML file"),
+    "TOML nested too deeply": ("x = " + "[" * 50_000, "not a TOML file a spec can be: its arrays or tables nest"),
     "a number no double holds": (f'[grid]\n"plant.m" = [{10**400}]', "grid.plant.m: plant.m = 1000"),
     "a relative draw of a parameter that is 0": (
         '[random]\n"plant.tau_offset1" = {distribution = "normal", mean = 1.0, std = 0.1, relative = true}',
@@ -188,6 +189,23 @@ REFUSALS = {
     "a label named as a field of the row": (
         '[grid.x]\nid = [1, 2]\n"plant.m" = [7e-5, 8e-5]',
         "grid.x: the label 'id' is a field of every run's row",
+    ),
+    "a whole number no TOML integer holds": (
+        '[grid]\n"mocap.latency" = [99999999999999999999]',
+        "grid.mocap.latency: mocap.latency = 99999999999999999999: a parameter's value must be a finite number",
+    ),
+    "a label no TOML integer holds": (
+        '[grid.x]\nsize = [99999999999999999999]\n"plant.m" = [7e-5]',
+        "grid.x: size = 99999999999999999999: a label is text, a boolean or a finite number",
+    ),
+    "a label that is not finite": ('[grid.x]\nsize = [nan]\n"plant.m" = [7e-5]', "grid.x: size = nan: a label is"),
+    "a log-normal whose draws overflow": (
+        'runs = 20\n[random]\n"plant.J1" = {distribution = "lognormal", median = 1.0, sigma = 1000, relative = true}',
+        "random.plant.J1: run 13 draws OverflowError: math range error, no finite number; narrow the lognormal",
+    ),
+    "a uniform wider than a double": (
+        '[random]\n"plant.tau_offset1" = {distribution = "uniform", low = -1.7e308, high = 1.7e308}',
+        "random.plant.tau_offset1: run 0 draws OverflowError",
     ),
     "a label of numbers and text": (
         '[grid.x]\nsize = [1, "big"]\n"plant.m" = [7e-5, 8e-5]',
@@ -525,13 +543,16 @@ def crasher(tmp_path, monkeypatch):
 
 
 @pytest.mark.slow
-def test_a_run_that_kills_its_worker_is_flown_once_more_then_recorded_as_an_error(tmp_path, crasher):
+def test_a_run_that_kills_its_worker_is_flown_once_more_then_left_unrecorded_for_the_next_command(tmp_path, crasher):
+    """A worker that dies may be the run's crash or the machine's (killed, out of memory): no result of the run."""
     spec = write_spec(tmp_path, f'target = "{crasher}"\nstop_time = 0.05\n[grid]\n"crasher.crash" = [0, 1, 0]\n')
     summary, out = campaign(spec, tmp_path / "out", workers=2, build_dir=tmp_path / "build")
     rows = pq.read_table(out / "runs.parquet").to_pylist()
-    assert [row["status"] for row in rows] == ["completed", "error", "completed"]
-    assert "its worker died each time it was flown" in rows[1]["reason"]
-    assert summary["status"] == "completed" and summary["counts"] == {"completed": 2, "error": 1}
+    assert [(row["id"], row["status"]) for row in rows] == [(0, "completed"), (2, "completed")]
+    assert summary["status"] == "error" and summary["lost_runs"] == [1] and summary["counts"] == {"completed": 2}
+    assert "1 runs are not recorded: runs 1 lost their worker each time they flew" in summary["reason"]
+    again, _ = campaign(spec, tmp_path / "out", workers=1, build_dir=tmp_path / "build")
+    assert again["flown_now"] == 0 and again["lost_runs"] == [1]  # flown again, lost again
 
 
 @pytest.mark.slow

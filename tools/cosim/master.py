@@ -18,6 +18,7 @@ one fmi2DoStep and one fmi2GetReal, on buffers built once. tools.cosim.exchange 
 """
 
 import math
+import os
 import time
 from contextlib import nullcontext
 from ctypes import byref, c_double, c_size_t, c_uint, c_void_p
@@ -150,9 +151,10 @@ def open_fmu(spec, folder):
     label = spec.fmu_label or str(spec.fmu)
     try:
         unzipped = str(extract_fmu(spec.fmu, folder, label))
-        description = read_model_description(unzipped)  # from the folder: its size was checked
     except SspError as error:
         raise MasterError(f"component {spec.name}: {error}") from None
+    try:
+        description = read_model_description(unzipped)  # from the folder: its size was checked
     except Exception as error:
         raise MasterError(f"component {spec.name}: cannot read FMU {label}: {error}") from None
     if description.coSimulation is None:
@@ -161,6 +163,24 @@ def open_fmu(spec, folder):
     if not IDENTIFIER.fullmatch(identifier or ""):
         raise MasterError(f"component {spec.name}: {label}: model identifier {identifier!r} is not a plain name")
     return unzipped, description
+
+
+def load_slave(spec, unzipped, description) -> FMU2Slave:
+    """fmpy's FMU2Slave of a component's extracted FMU, its library loaded; a MasterError naming the
+    FMU where it cannot be. fmpy loads it from the library's folder and, when that fails, does not
+    change back: the working folder is put back here, or every relative path after it would be wrong."""
+    folder = os.getcwd()
+    try:
+        return FMU2Slave(
+            guid=description.guid,
+            unzipDirectory=unzipped,
+            modelIdentifier=description.coSimulation.modelIdentifier,
+            instanceName=spec.name,
+        )
+    except Exception as error:  # fmpy's own: its library missing or not loadable here
+        raise MasterError(f"component {spec.name}: {spec.fmu_label or spec.fmu}: cannot be loaded ({error})") from None
+    finally:
+        os.chdir(folder)
 
 
 class _Fmu:
@@ -177,17 +197,7 @@ class _Fmu:
             self.description = read_model_description(unzipped)
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.outputs = [v for v in self.description.modelVariables if v.causality == "output" and v.type == "Real"]
-        try:
-            self.slave = FMU2Slave(
-                guid=self.description.guid,
-                unzipDirectory=unzipped,
-                modelIdentifier=self.description.coSimulation.modelIdentifier,
-                instanceName=spec.name,
-            )
-        except Exception as error:  # fmpy's own: its library missing or not loadable here
-            raise MasterError(
-                f"component {spec.name}: {spec.fmu_label or spec.fmu}: cannot be loaded ({error})"
-            ) from None
+        self.slave = load_slave(spec, unzipped, self.description)
         try:
             self.slave.instantiate(callbacks=logger.callbacks, loggingOn=True)  # else pythonfmu drops the messages
         except Exception as error:
@@ -423,7 +433,7 @@ class Master:
         report = max(1, n_ticks // 100)
         chunk = 1 if pacer else CHUNK_TICKS
         try:
-            with pacer.running(lambda: recorder.write_some(PACED_ROWS)) if pacer else nullcontext():
+            with pacer.running(lambda: recorder.write_some(PACED_ROWS), stop_request) if pacer else nullcontext():
                 while tick < n_ticks:
                     if pacer:
                         pacer.wait(tick)

@@ -10,6 +10,7 @@ so memory stays bounded for any stop time.
 
 import json
 import os
+from contextlib import contextmanager
 from dataclasses import dataclass
 from math import isfinite
 from pathlib import Path
@@ -29,9 +30,20 @@ BLOCK_ROWS = 2000  # rows per flushed block: 1 s of flight at 2 kHz
 KEEP_ROWS = 20_000  # rows kept in memory at full resolution (10 s at 2 kHz, ~8 MB), for the figures
 
 
+@contextmanager
+def writing(path: Path):
+    """Writes to `path` within: an OSError names it (a write to a full disk names no file)."""
+    try:
+        yield
+    except OSError as error:
+        if error.filename is None:
+            raise OSError(error.errno, error.strerror, str(path)) from None
+        raise
+
+
 def save_csv(path: Path, columns: list, data: np.ndarray):
     """A result.csv of rows held in memory, the same to the byte as the Recorder writes it."""
-    with open(path, "w") as file:
+    with writing(path), open(path, "w") as file:
         file.write(",".join(columns) + "\n" + csv_lines(data))
 
 
@@ -67,9 +79,9 @@ class Recorder:
         """Called by the host once it knows its columns ("time" first)."""
         self.columns = list(columns)
         if self.path is not None:
-            self.file = open(self.path, "w")
-            self.file.write(",".join(self.columns) + "\n")
-            self.file.flush()
+            with writing(self.path):
+                self.file, self.size = open(self.path, "wb", buffering=0), 0
+            self._write(",".join(self.columns) + "\n")
         for observer in self.observers:
             observer.open(self.columns)
 
@@ -121,8 +133,20 @@ class Recorder:
 
     def _to_file(self, block):
         if self.file is not None:
-            self.file.write(csv_lines(block))  # formatted whole, one write: a kill leaves no half line
-            self.file.flush()
+            self._write(csv_lines(block))  # formatted whole, one write: a kill leaves no half line
+
+    def _write(self, text: str):
+        """Append whole lines to result.csv, unbuffered; a write that fails (a full disk) leaves none of them."""
+        data = text.encode()
+        with writing(self.path):
+            try:
+                left = memoryview(data)
+                while left:
+                    left = left[self.file.write(left) :]
+            except OSError:
+                os.ftruncate(self.file.fileno(), self.size)
+                raise
+        self.size += len(data)
 
     def _observe(self, block):
         for observer in self.observers:
@@ -154,11 +178,7 @@ class Recorder:
         except OSError:
             self.pending = []
         end = float(self.last[0]) if self.last is not None else 0.0
-        try:
-            return self.finish(status, end, reason, 0.0)
-        except OSError:  # closing flushes the file's buffer, which may not fit either
-            self.file = None
-            return self.finish(status, end, reason, 0.0)
+        return self.finish(status, end, reason, 0.0)
 
     def close(self):
         self.flush()
@@ -218,5 +238,10 @@ def write_json(path: Path, data: dict):
         return [finite(v) for v in x] if isinstance(x, (list, tuple)) else x
 
     partial = Path(path).with_name(Path(path).name + ".partial")
-    partial.write_text(json.dumps(finite(data), indent=2, allow_nan=False) + "\n")
+    try:
+        with writing(path):
+            partial.write_text(json.dumps(finite(data), indent=2, allow_nan=False) + "\n")
+    except OSError:
+        partial.unlink(missing_ok=True)
+        raise
     os.replace(partial, path)

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from fwmav.components import CHECKOUT
+from fwmav.components.parameters import FMI_INTEGER_MAX
 from fwmav.components.registry import PLUGINS, REGISTRY, shared_parameters
 from fwmav.components.rig import defaults
 from fwmav.tools.analysis.metrics import NEEDED, STATUS_FELL, STATUS_GROUNDED, FlightFigures, summarize
@@ -23,7 +24,7 @@ from fwmav.tools.analysis.wingbeat import flight_window, oscillation, plot_wingb
 from fwmav.tools.build import ROOT, build_examples, build_fmus
 from fwmav.tools.cosim.interrupt import EXIT_CODES as SIGNAL_EXIT_CODES
 from fwmav.tools.cosim.interrupt import stop_on_signals
-from fwmav.tools.cosim.master import Master, MasterError, schedule
+from fwmav.tools.cosim.master import MAX_SECONDS, Master, MasterError, schedule
 from fwmav.tools.cosim.pacing import Pacer, plot_timing
 from fwmav.tools.cosim.recording import (
     STATUS_ERROR,
@@ -196,8 +197,8 @@ def run(
     for option, value in (("--stop-time", stop_time), ("--base-step", base_step)):
         if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise RunError(f"{option} {value!r}: must be a finite number of seconds > 0")
-    if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
-        raise RunError(f"--record-every {record_every!r}: must be a whole number >= 1")
+    if isinstance(record_every, bool) or not isinstance(record_every, int) or not 1 <= record_every <= FMI_INTEGER_MAX:
+        raise RunError(f"--record-every {record_every!r}: must be a whole number from 1 to {FMI_INTEGER_MAX}")
     if not realtime and (speed is not None or max_overruns is not None):
         raise RunError("--speed and --max-overruns are options of the paced mode: add --realtime")
     if realtime and host != "fmpy":
@@ -234,7 +235,6 @@ def run(
             if fmus:
                 archive, deviation = _replace(archive, fmus, overrides, folder)
         except (ReplacementError, SspError) as error:
-            folder.discard()
             raise RunError(str(error)) from None
         try:
             system = open_system(archive, folder.work)
@@ -256,13 +256,18 @@ def run(
                 raise RunError(f"{archive}: no stop time (give --stop-time)")
             plan = schedule(system, base_step)
             plan.ticks(stop)
+            if realtime and stop / (speed or 1.0) > MAX_SECONDS:
+                raise RunError(
+                    f"--speed {speed!r}: the {stop:g}-s flight would take {stop / speed:g} s of wall time, "
+                    f"more than {MAX_SECONDS:g} s"
+                )
             pacer = Pacer(plan.base, speed or 1.0, max_overruns) if realtime else None
             check_parameters(given, system, overrides)
         except (SspError, MasterError, RunError) as error:
-            folder.discard()
             raise _naming(error, given) from None
         figures = FlightFigures()
         recorder = Recorder(folder.path / "result.csv", [figures, *([deviation] if deviation else [])])
+        folder.started = True
         try:
             request.urgent = True
             result = _fly(
@@ -284,12 +289,18 @@ def run(
             recorder.close()
             folder.discard()
             raise _naming(error, given) from None
-        except KeyboardInterrupt:  # a second signal, within a step
-            result = recorder.abort(STATUS_INTERRUPTED, f"stopped by {request.name} twice, within a step")
-        except OSError as error:  # result.csv cannot be written (disk full)
-            result = recorder.abort(STATUS_ERROR, f"cannot write {folder.path}: {error.strerror or error}")
+        except (KeyboardInterrupt, Exception) as error:
+            if recorder.columns is None:  # before time 0 (a container that a full disk cannot hold): nothing stays
+                recorder.close()
+                folder.discard()
+                raise
+            if isinstance(error, KeyboardInterrupt):  # a second signal, within a step
+                result = recorder.abort(STATUS_INTERRUPTED, f"stopped by {request.name} twice, within a step")
+            else:  # result.csv cannot be written (a full disk: the error names it), or a bug
+                result = recorder.abort(STATUS_ERROR, f"{type(error).__name__}: {error}")
         finally:
             request.urgent = False
+        folder.room()
         if request.signal is not None and result.status in (STATUS_ERROR, STATUS_INTERRUPTED):
             result.status = STATUS_INTERRUPTED  # an FMU that the second signal stopped fails
         if progress:
