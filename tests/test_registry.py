@@ -365,8 +365,8 @@ def test_an_output_lost_mid_flight_ends_the_run_in_error_naming_the_part_and_the
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "error" and summary["end_time"] == 0.01
     assert summary["reason"] == (
-        "faulty: fmi2DoStep failed at t = 0.0100 s: faulty at t = 0.010000 s: its model Faulty returns 1 outputs "
-        "for the 2 declared (a, b): no value for the output b"
+        "faulty: fmi2DoStep failed (fmi2Discard) at t = 0.0100 s: faulty at t = 0.010000 s: its model Faulty returns "
+        "1 outputs for the 2 declared (a, b): no value for the output b"
     )
 
 

@@ -86,7 +86,7 @@ def build_examples(out) -> dict[str, Path]:
 
 def c_compiler() -> str | None:
     """The system's C compiler: $CC, else cc or gcc on the PATH; None if there is none."""
-    return os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    return shutil.which(os.environ.get("CC") or "cc") or shutil.which("gcc")
 
 
 def c_controller_description() -> ET.Element:

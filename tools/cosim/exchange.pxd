@@ -12,6 +12,7 @@ cdef class Link:
     cdef Py_ssize_t[:] sources
     cdef double step_size
     cdef bint fresh
+    cdef readonly int status
     cdef void* component
     cdef unsigned int* in_vr
     cdef unsigned int* out_vr

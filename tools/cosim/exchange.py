@@ -37,6 +37,7 @@ class Link:
         self.out_start = fmu.out_start
         self.step_size = fmu.step_size.value
         self.fresh = True  # its inputs not yet set in this flight
+        self.status = 0  # the fmi2Status of its last failed call
         if cython.compiled:  # C pointers; the interpreted branch calls through ctypes (fmu.n_in, fmu.out_values, ...)
             self.component = cython.cast(cython.p_void, cython.cast(cython.size_t, fmu.component.value))
             self.in_vr = cython.cast(cython.p_uint, cython.cast(cython.size_t, ctypes.addressof(fmu.in_vr)))
@@ -57,7 +58,7 @@ class Link:
     # fmt: on
     def set_and_step(self, bus, t):
         """fmi2SetReal of the inputs where they changed since the last set, then fmi2DoStep from t (s):
-        SET_FAILED, STEP_FAILED or REACHED."""
+        SET_FAILED or STEP_FAILED (the call's fmi2Status in `status`), or REACHED."""
         changed = self.fresh
         for j in range(self.n_in):
             x = bus[self.sources[j]]
@@ -72,6 +73,7 @@ class Link:
                 fmu = self.fmu
                 status = fmu.set_real(fmu.component, fmu.in_vr, fmu.n_in, fmu.in_values)
             if status > 1:
+                self.status = status
                 return SET_FAILED
         self.fresh = False
         if cython.compiled:
@@ -81,7 +83,10 @@ class Link:
             fmu = self.fmu
             self.start.value = t
             status = fmu.do_step(fmu.component, self.start, fmu.step_size, 1)
-        return STEP_FAILED if status > 1 else REACHED
+        if status > 1:
+            self.status = status
+            return STEP_FAILED
+        return REACHED
 
     @cython.ccall
     @cython.locals(bus=cython.double[::1], out=cython.p_double)
@@ -146,7 +151,7 @@ class Exchange:
         was before the tick) into `rows`. Returns (tick, why): REACHED at `end`; FULL before a tick whose
         row has no room left; STOPPED after a tick that set a stop signal or, with `finite`, made a value
         NaN or infinite; SET_FAILED or STEP_FAILED at the tick where an FMU's call failed (its _Fmu in
-        `failed`), the outputs of that tick not read."""
+        `failed`, with the fmi2Status it returned), the outputs of that tick not read."""
         bus, table, n = self.bus, self.table, len(self.values)
         while tick < end:
             if tick % every == 0:
@@ -162,7 +167,7 @@ class Exchange:
             for link in due:
                 code = link.set_and_step(bus, t)
                 if code != REACHED:
-                    self.failed = link.fmu
+                    self.failed = (link.fmu, link.status)
                     return tick, code
             for link in due:
                 link.read(bus)

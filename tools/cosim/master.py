@@ -47,6 +47,8 @@ NANOSECONDS = 1_000_000_000
 MIN_BASE_STEP_NS = 1_000  # 1 us: a finer base step is a typo or a step size that is not a multiple
 MAX_SECONDS = 1e9  # s (32 years): time in integer nanoseconds stays far inside 64 bits
 MAX_SCHEDULE = 100_000  # base ticks after which the components' steps repeat
+FMI2_STATUS = {2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal", 5: "fmi2Pending"}  # a failed call's, by value
+FMI2_FATAL = 4  # after it, no function of that FMU may be called: it is not even freed
 
 
 class MasterError(Exception):
@@ -195,7 +197,7 @@ class _Fmu:
                 f"component {spec.name}: {spec.fmu_label or spec.fmu}: cannot be instantiated "
                 f"({error}: {logger.last(spec.name)})"
             ) from None
-        self.instantiated, self.initialized = True, False
+        self.instantiated, self.initialized, self.fatal = True, False, False
 
     def variable(self, name, where):
         if name not in self.variables:
@@ -255,7 +257,7 @@ class _Fmu:
         self.slave.reset()
 
     def free(self):
-        if self.instantiated:
+        if self.instantiated and not self.fatal:
             try:
                 if self.initialized:
                     self.slave.terminate()
@@ -350,6 +352,8 @@ class Master:
         FmuLog.collecting, self.logger.messages = self.logger, {}
         if self.flights:
             for fmu in self.fmus:
+                if fmu.fatal:
+                    raise MasterError(f"{fmu.name}: it returned fmi2Fatal in the last flight: it cannot fly again")
                 fmu.reset()
         self.flights += 1
         overrides = self.overrides if overrides is None else dict(overrides)
@@ -444,10 +448,13 @@ class Master:
                     if why == FULL or (pacer and exchange.filled):  # paced: each row at once, for the idle time
                         recorder.extend(exchange.take())
                     if why in (SET_FAILED, STEP_FAILED):
-                        call, name = "fmi2SetReal" if why == SET_FAILED else "fmi2DoStep", exchange.failed.name
+                        fmu, returned = exchange.failed
+                        fmu.fatal = returned == FMI2_FATAL
+                        call = "fmi2SetReal" if why == SET_FAILED else "fmi2DoStep"
                         status, reason = (
                             STATUS_ERROR,
-                            f"{name}: {call} failed at t = {tick * base:.4f} s: {logger.last(name)}",
+                            f"{fmu.name}: {call} failed ({FMI2_STATUS.get(returned, returned)}) at t = "
+                            f"{tick * base:.4f} s: {logger.last(fmu.name)}",
                         )
                         break
                     if pacer and pacer.done(tick - 1):

@@ -23,6 +23,7 @@ from fwmav.tools.analysis.wingbeat import flight_window, oscillation, plot_wingb
 from fwmav.tools.build import ROOT, build_examples, build_fmus
 from fwmav.tools.cosim.interrupt import EXIT_CODES as SIGNAL_EXIT_CODES
 from fwmav.tools.cosim.interrupt import stop_on_signals
+from fwmav.tools.cosim.isolation import fly_isolated
 from fwmav.tools.cosim.master import Master, MasterError, schedule
 from fwmav.tools.cosim.pacing import Pacer, plot_timing
 from fwmav.tools.cosim.recording import (
@@ -345,22 +346,29 @@ def _naming(error, archive):
 def _fly(
     host, archive, system, workdir, stop, overrides, base_step, record_every, recorder, request, bar, pacer, built
 ):
-    """The flight in the chosen host: a Result. built: the build folder whose FMUs the archive holds, or None."""
-    if host == "fmpy":
-        # each FMU of the archive where the build extracted the same bytes, else extracted for this run
-        unzipped = {c.name: Path(built) / UNZIPPED / file_sha256(c.fmu) for c in system.components} if built else {}
-        master = Master(
-            system,
-            workdir,
-            overrides=overrides,
-            base_step=base_step,
-            record_every=record_every,
-            stop_signals=STOP_SIGNALS,
-            check_finite=any(is_replaced(c.fmu) for c in system.components),
-            unzipped={name: folder for name, folder in unzipped.items() if folder.is_dir()},
-        )
-        return master.run(stop, recorder, bar, request, pacer)
-    return _run_elsewhere(host, archive, system, workdir, stop, overrides, recorder, request, bar)
+    """The flight in the chosen host: a Result. built: the build folder whose FMUs the archive holds, or None.
+    An archive with an FMU that is not ours flies in a process of its own (tools.cosim.isolation), so
+    that a crash of its native code ends the flight, not the run."""
+
+    def fly(recorder):
+        if host == "fmpy":
+            # each FMU of the archive where the build extracted the same bytes, else extracted for this run
+            unzipped = {c.name: Path(built) / UNZIPPED / file_sha256(c.fmu) for c in system.components} if built else {}
+            master = Master(
+                system,
+                workdir,
+                overrides=overrides,
+                base_step=base_step,
+                record_every=record_every,
+                stop_signals=STOP_SIGNALS,
+                check_finite=bool(theirs),
+                unzipped={name: folder for name, folder in unzipped.items() if folder.is_dir()},
+            )
+            return master.run(stop, recorder, bar, request, pacer)
+        return _run_elsewhere(host, archive, system, workdir, stop, overrides, recorder, request, bar)
+
+    theirs = [c.name for c in system.components if is_replaced(c.fmu)]
+    return fly_isolated(fly, recorder, request, pacer, theirs) if theirs else fly(recorder)
 
 
 def _run_elsewhere(host, archive, system, workdir, stop, overrides, recorder, request, bar):

@@ -486,7 +486,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
             s->values[VR_tau1] = NAN;
             return fmi2OK;
         }
-        say(s, FAIL_HOW == FAIL_ERROR ? fmi2Error : fmi2Fatal, "the failure compiled in with -DFAIL_AT");
+        snprintf(message, sizeof message, "%s at t = %.6f s: the failure compiled in (-DFAIL_AT)", s->name, t);
+        say(s, FAIL_HOW == FAIL_ERROR ? fmi2Error : fmi2Fatal, message);
         return FAIL_HOW == FAIL_ERROR ? fmi2Error : fmi2Fatal;
     }
 #endif
