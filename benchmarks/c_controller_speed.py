@@ -11,7 +11,8 @@ timings vary by tens of percent):
   (9 outputs), called through ctypes once per control period with the inputs it had in our flight,
   less the same loop's with three calls of the C FMU's fmi2GetReal for no value (ctypes' cost, which
   the master's compiled exchange does not pay); the controller's share of the flight is that time
-  over the flight's time.
+  over the flight's time. Ours' share is also given by the difference of the two flights, which
+  counts what the isolated loop does not see (its calls amid the other pythonfmu FMUs' calls).
 """
 
 import argparse
@@ -119,6 +120,10 @@ def main():
             f"({1e6 * spent / len(inputs):5.2f} us a period), {100 * spent / median[name]:4.1f} % of its flight"
         )
     print(f"  the flight with the C controller takes {median['C'] / median['ours']:.3f} of ours' time")
+    by_difference = (median["ours"] - median["C"] + median["loop C"] - median["loop empty"]) / median["ours"]
+    print(
+        f"  ours' share of its flight by the difference of the flights (plus the C controller's): {by_difference:.1%}"
+    )
     alone = (median["loop C"] - median["loop empty"]) / (median["loop ours"] - median["loop empty"])
     print(f"  the controller alone: C takes {alone:.4f} of ours' time")
 
