@@ -11,6 +11,7 @@ only, which passes each SIGINT, SIGTERM and SIGHUP on to the child: the flight s
 signals, once each, as in one process (tools/cosim/interrupt.py).
 """
 
+import faulthandler
 import os
 import pickle
 import signal
@@ -68,6 +69,7 @@ def fly_isolated(fly, recorder, request, pacer, suspects):
         try:
             os.close(read_end)
             os.setpgid(0, 0)
+            faulthandler.disable()  # a crash is the parent's to report (pytest's handler would dump a traceback)
             with os.fdopen(write_end, "wb") as pipe:
                 forwarder = Forwarder(pipe)
                 try:
