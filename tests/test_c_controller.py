@@ -3,6 +3,9 @@ by `fwmav build` into build/examples/CController.fmu with our Controller FMU's v
 our controller's flights to the bit in every scenario and host, and a C FMU that fails or crashes in
 fmi2DoStep ends the run in error, naming why, with the run's files kept."""
 
+import json
+import signal
+import time
 import zipfile
 from xml.etree import ElementTree as ET
 
@@ -119,3 +122,23 @@ def test_without_a_c_compiler_the_build_says_so_in_one_line_and_builds_the_other
     assert set(built) == {"CascadedPID"} and built["CascadedPID"].is_file()
     err = capsys.readouterr().err
     assert "no C compiler" in err and "CController.fmu is not built" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("sent", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_reaches_the_flight_in_its_own_process_once(fwmav, c_controller, tmp_path, sent, code):
+    out, csv = tmp_path / "out", tmp_path / "out.partial" / "result.csv"
+    fmu = f"controller={c_controller}"
+    process = fwmav("run", "robobee-hover", "--stop-time", "60", "--out", str(out), "--fmu", fmu, cwd=tmp_path)
+    deadline = time.monotonic() + 60
+    while not (csv.is_file() and sum(1 for _ in open(csv)) > 1000):  # 0.5 s of flight written
+        assert process.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    process.send_signal(sent)
+    assert process.wait(timeout=60) == code
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["signal"] == sent.name
+    assert summary["reason"] == f"stopped by {sent.name} at t = {summary['end_time']:.4f} s"  # once, at a tick
+    _, rows = load_result(out)
+    assert summary["end_time"] < 60 and rows[-1, 0] == summary["end_time"]
+    assert np.array_equal(rows[:, 0], np.arange(len(rows)) * 0.0005)
