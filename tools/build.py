@@ -161,8 +161,10 @@ def build_c_controller(target, flags=()) -> Path | None:
     import fmpy
 
     compiler = c_compiler()
-    if compiler is None:
-        print("fwmav: note: no C compiler (cc, gcc, $CC): build/examples/CController.fmu is not built", file=sys.stderr)
+    source = C_CONTROLLER / "controller.c"
+    if compiler is None or not source.is_file():  # an installed wheel has no C sources (setup.py's DATA)
+        why = "no C compiler (cc, gcc, $CC)" if compiler is None else f"no {source} in this installation"
+        print(f"fwmav: note: {why}: build/examples/CController.fmu is not built", file=sys.stderr)
         return None
     root = c_controller_description()
     library = f"binaries/{fmpy.platform}/CController{fmpy.sharedLibraryExtension}"
@@ -172,7 +174,7 @@ def build_c_controller(target, flags=()) -> Path | None:
         (staging / "variables.h").write_text(c_variables_header(root))
         (staging / library).parent.mkdir(parents=True)
         command = [compiler, *C_FLAGS, *flags, f"-I{staging}", f"-I{C_CONTROLLER / 'fmi2'}"]
-        command += ["-o", str(staging / library), str(C_CONTROLLER / "controller.c"), "-lm"]
+        command += ["-o", str(staging / library), str(source), "-lm"]
         subprocess.run(command, check=True)
         ET.indent(root)
         with zipfile.ZipFile(staging / fmu.name, "w", zipfile.ZIP_DEFLATED) as z:
