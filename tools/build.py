@@ -5,7 +5,9 @@ Python sources, not the modules setup.py compiles from them: a host in a process
 fwmav (our master; ecos and libcosim through their Python packages) runs the compiled ones, any other
 the sources, and the two fly alike to the bit (tests/test_compiled.py). Each FMU also carries
 Cython's pure-Python shadow module as `cython.py`, which the sources import for their type
-declarations, so that they run where Cython is not installed."""
+declarations, so that they run where Cython is not installed. The examples (`build_examples`) are the
+standalone pythonfmu scripts of fmus/examples/ and the C controller, compiled with the system's C
+compiler (`build_c_controller`, docs/fmi.md)."""
 
 import hashlib
 import importlib.util
@@ -164,7 +166,7 @@ def build_c_controller(target, flags=()) -> Path | None:
     source = C_CONTROLLER / "controller.c"
     if compiler is None or not source.is_file():  # an installed wheel has no C sources (setup.py's DATA)
         why = "no C compiler (cc, gcc, $CC)" if compiler is None else f"no {source} in this installation"
-        print(f"fwmav: note: {why}: build/examples/CController.fmu is not built", file=sys.stderr)
+        print(f"fwmav: note: {why}: {Path(target) / 'CController.fmu'} is not built", file=sys.stderr)
         return None
     root = c_controller_description()
     library = f"binaries/{fmpy.platform}/CController{fmpy.sharedLibraryExtension}"
