@@ -471,9 +471,15 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 /* Fmi2Slave.do_step and step, with SampleClock.instants: one update per k * period in [t, t + h). */
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior_state) {
     Instance *s = c;
-    const double *in = s->values + FIRST_INPUT, T = s->model.T;
+    const double *in = s->values + FIRST_INPUT;
     char why[MESSAGE], message[MESSAGE + 64];
     (void)no_prior_state;
+    if (s->phase != STEPPING) {
+        snprintf(message, sizeof message, "%s: fmi2DoStep before fmi2ExitInitializationMode or after fmi2Terminate",
+                 s->name);
+        say(s, fmi2Error, message);
+        return fmi2Error;
+    }
     if (s->refused) {
         fail(s, s->refusal);
         return fmi2Discard;
@@ -491,6 +497,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
         return FAIL_HOW == FAIL_ERROR ? fmi2Error : fmi2Fatal;
     }
 #endif
+    const double T = s->model.T;
     for (double k = ceil(t / T - 1e-6), end = ceil((t + h) / T - 1e-6); k < end; k++) {
         if (update(&s->model, k * T, in, in + 3, in + 6, in + 10, why)) {
             snprintf(message, sizeof message, "%s at t = %.6f s: %s", s->name, t, why);
