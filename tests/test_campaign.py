@@ -478,6 +478,118 @@ def test_an_existing_cluster_flies_the_same_table_and_survives_a_killed_worker(
         log.close()
 
 
+LONG = """
+target = "robobee-hover"
+stop_time = 4.0
+seed = 5
+runs = 8
+
+[random]
+"mocap.sigma_r" = {distribution = "uniform", low = 0.0, high = 2e-4}
+"""
+
+
+def start_campaign(folder, build_dir, timeout):
+    """`dask scheduler`, one `dask worker` and `fwmav campaign` of the 8 runs of LONG on them, with
+    `--timeout`; (the processes, as for end_cluster, the command, the scheduler's address)."""
+    (folder / "scheduler.json").unlink(missing_ok=True)  # a scheduler before this one's
+    log = open(folder / "dask.log", "a")
+    scheduler, address = start_scheduler(folder, log)
+    worker = dask_process("worker", address, "--nthreads", "1", "--no-dashboard",
+                          "--local-directory", str(folder / "w"), log=log)  # fmt: skip
+    argv = [sys.executable, "-m", "fwmav.tools.cli", "campaign", str(write_spec(folder, LONG)), "--out",
+            str(folder / "out"), "--timeout", str(timeout), "--build", str(build_dir)]  # fmt: skip
+    command = subprocess.Popen(
+        [*argv, "--scheduler", address], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    log.close()  # the processes have it
+    return [scheduler, worker], command, address
+
+
+def stop_all(processes, command):
+    """The command killed if still there, the scheduler woken (SIGCONT) and the cluster ended."""
+    if command.poll() is None:
+        command.kill()
+        command.communicate()
+    try:
+        os.kill(processes[0].pid, signal.SIGCONT)
+    except ProcessLookupError:
+        pass
+    end_cluster(processes)
+
+
+def kept_runs(out):
+    """The runs in OUT's store; nothing else left behind (no .partial file, .work folder or lock)."""
+    assert not [p.name for p in out.iterdir() if p.name.endswith(".partial") or p.name == ".work"]
+    assert not (out.parent / f".{out.name}.lock").exists()
+    with sqlite3.connect(out / "runs.sqlite") as store:
+        return store.execute("SELECT count(*) FROM runs").fetchone()[0]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("how", [signal.SIGSTOP, signal.SIGKILL], ids=["frozen", "killed"])
+def test_a_scheduler_lost_mid_campaign_ends_it_within_the_timeout_and_the_same_command_completes_it(
+    tmp_path, build_dir, wait_for_runs, how
+):
+    """Frozen (its connections stay open: nothing but its silence says so) or killed, the scheduler is
+    the machine's failure: the runs recorded are kept, the missing ones flown by the same command."""
+    processes, command, address = start_campaign(tmp_path, build_dir, timeout=3)
+    try:
+        wait_for_runs(tmp_path / "out" / "runs.sqlite", 1, command)
+        os.kill(processes[0].pid, how)
+        lost = time.monotonic()
+        _, stderr = command.communicate(timeout=60)
+        waited = time.monotonic() - lost
+    finally:
+        stop_all(processes, command)
+    assert command.returncode == 1, stderr
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["status"] == "error" and address in summary["reason"], summary["reason"]
+    if how == signal.SIGSTOP:
+        assert "has not answered for 3." in summary["reason"] and "(--timeout 3)" in summary["reason"]
+        assert 3 <= waited < 10  # the bound, then the table written (a Python that plots): not for ever
+    else:
+        assert waited < 10
+    kept = kept_runs(tmp_path / "out")
+    assert 1 <= kept < 8 and summary["counts"] == {"completed": kept} and summary["flown_now"] == kept
+    assert len(pq.read_table(tmp_path / "out" / "runs.parquet")) == kept
+    processes, command, _ = start_campaign(tmp_path, build_dir, timeout=3)  # a working scheduler
+    try:
+        stdout, stderr = command.communicate(timeout=300)
+    finally:
+        stop_all(processes, command)
+    assert command.returncode == 0, stderr
+    assert f"8 runs (8 completed); {8 - kept} flown now" in stdout
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("runs", [0, 1], ids=["before-the-first-run", "mid-campaign"])
+def test_a_signal_ends_the_wait_on_a_frozen_scheduler_at_once(tmp_path, build_dir, wait_for_runs, runs):
+    """Frozen as soon as the command has its client (then it asks for the workers, replicates the
+    archive) or once a run is recorded (it waits for results); --timeout 60 does not end it, SIGTERM does."""
+    processes, command, address = start_campaign(tmp_path, build_dir, timeout=60)
+    try:
+        if runs:
+            wait_for_runs(tmp_path / "out" / "runs.sqlite", runs, command)
+        else:
+            deadline = time.monotonic() + 60
+            while not (tmp_path / "out" / "summary.json").exists() and time.monotonic() < deadline:
+                time.sleep(0.005)
+        os.kill(processes[0].pid, signal.SIGSTOP)
+        time.sleep(2)
+        assert command.poll() is None
+        command.send_signal(signal.SIGTERM)
+        stopped = time.monotonic()
+        _, stderr = command.communicate(timeout=60)
+        waited = time.monotonic() - stopped
+    finally:
+        stop_all(processes, command)
+    assert command.returncode == 143 and waited < 10, (waited, stderr)
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["reason"] == "stopped by SIGTERM"
+    assert summary["counts"] == ({"completed": kept_runs(tmp_path / "out")} if runs else {})
+
+
 CRASHER = '''
 """A throwaway part whose process dies at t = 0.01 s when `crash` is 1, as an FMU that segfaults."""
 import os

@@ -8,7 +8,8 @@ the command stops, OUT/runs.parquet, summary.json and campaign.png are written f
 command on the same folder flies only the runs it lacks. A worker that dies has its run flown
 once more (Dask's `allowed-failures`), then the run is left unrecorded (the machine may have failed,
 not the run), named in summary.json's `lost_runs`, for the same command to fly again. Ctrl-C, SIGTERM and
-SIGHUP stop the campaign at once: the runs in flight are lost, every finished one is kept.
+SIGHUP stop the campaign at once: the runs in flight are lost, every finished one is kept. Once connected,
+no answer from the scheduler within --timeout s (ask, Watch) ends the campaign with status error.
 """
 
 import asyncio
@@ -50,6 +51,7 @@ from fwmav.tools.ssp.structure import open_system
 
 KEEP = ("none", "failed", "all")
 POLL_S = 0.05  # s between two looks of a wait (wait_until) at what it waits for and at a stop request
+ASK_S = 1.0  # s between two questions to the scheduler while runs are outstanding (Watch), at most
 WORKER_BYTES = 300 << 20  # a worker process (about 120 MB) and the rows of its flight (worker.MEMORY_ROWS)
 ALLOWED_FAILURES = 1  # a run whose worker died is flown once more, then left unrecorded (lost_runs)
 REPORTS = ("runs.parquet", "summary.json", "campaign.png")  # each written beside, as NAME.partial, then renamed
@@ -274,7 +276,6 @@ def _fly_campaign(spec, archive, digest, system, stop, runs, store, out, workers
                 (out / "campaign.toml").write_text(spec.text)
                 write_json(out / "summary.json", summarize_campaign(store.rows(), spec.varied(), head))
                 if client is not None:
-                    head["workers"] = len(client.scheduler_info()["workers"])
                     flown, stopped = _fly_runs(
                         client,
                         archive,
@@ -287,7 +288,7 @@ def _fly_campaign(spec, archive, digest, system, stop, runs, store, out, workers
                         request,
                         len(runs),
                         timeout,
-                        head["lost_runs"],
+                        head,
                     )
                 status, reason = stopped or (STATUS_COMPLETED, "")
         except Exception:
@@ -340,17 +341,19 @@ def exit_code(summary: dict) -> int:
     return 0 if summary["status"] == STATUS_COMPLETED else 1
 
 
-def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, total, timeout, lost):
+def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, total, timeout, head):
     """Submit every run, record each as it finishes; return (runs recorded, None or (status, reason)).
-    timeout: s for a worker to hold the archive; lost: the list to which the ids of runs whose worker
-    died each time it flew them are added (not recorded: that may be the machine's failure)."""
+    timeout: s for a worker to hold the archive, and for the scheduler to answer (ask, Watch); head:
+    the summary's, whose `workers` is set and to whose `lost_runs` the ids of runs whose worker died
+    each time it flew them are added (not recorded: that may be the machine's failure)."""
     from distributed import as_completed
     from distributed.scheduler import KilledWorker
 
     token = uuid.uuid4().hex[:8]
-    by_key, data, flown = {}, None, 0
+    by_key, data, flown, watch = {}, None, 0, None
     progress = Progress(total, total - len(todo))
     try:
+        head["workers"] = _workers(client, timeout, request)
         data = client.submit(held, archive.read_bytes(), key=f"fwmav-{token}-archive", pure=False)
         wait_until(  # workers that all die as they take it (the scheduler restarting them) end it
             data.done,
@@ -362,17 +365,20 @@ def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, to
             raise CampaignError(
                 f"no worker could hold the archive: {type(data.exception()).__name__}: {data.exception()}"
             )
-        client.replicate([data])  # on every worker, so that no worker is preferred for holding it
+        # on every worker, so that no worker is preferred for holding it
+        ask(client, client.replicate([data], asynchronous=True), timeout, request, "replicate the archive")
         for run in todo:
             future = client.submit(fly, data, digest, stop, run, keep, key=f"fwmav-{token}-{run.id}", pure=False)
             by_key[future.key] = (future, run)
         pending = as_completed([future for future, _ in by_key.values()])
+        watch = Watch(client, timeout)
         while not pending.is_empty():
             if request.signal is not None:
                 return flown, None
             ready = pending.next_batch(block=False)
             if not ready:
-                time.sleep(0.05)
+                watch.check(len(by_key))
+                time.sleep(POLL_S)
                 continue
             for future in ready:
                 _, run = by_key.pop(future.key)
@@ -383,16 +389,19 @@ def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, to
                             f"run {run.id}: its worker cannot fly it ({type(error).__name__}: {error}); "
                             f"it is not recorded, and the same command flies it again"
                         )
-                    lost.append(run.id)  # as often as the scheduler's allowed-failures lets
+                    head["lost_runs"].append(run.id)  # as often as the scheduler's allowed-failures lets
                     continue
                 elif future.status == "lost":  # its result went with a worker that died: flown again
                     by_key[future.key] = (future, run)
                     pending.add(future)
                     continue
                 elif future.status != "finished":  # cancelled by a scheduler that went away
-                    raise CampaignError(f"run {run.id}: its task was {future.status} (was the scheduler lost?)")
+                    raise CampaignError(
+                        f"run {run.id}: its task was {future.status} (was the scheduler "
+                        f"{client.scheduler.address} lost?)"
+                    )
                 else:
-                    row = future.result()
+                    row = ask(client, client.gather(future, asynchronous=True), timeout, request, f"send run {run.id}")
                 if request.signal is not None and row["status"] != STATUS_COMPLETED:
                     continue  # perhaps a worker that the same Ctrl-C stopped: not the run's fault
                 files = row.pop("files")
@@ -401,10 +410,13 @@ def _fly_runs(client, archive, digest, stop, todo, keep, store, out, request, to
                 store.add(row)
                 flown += 1
                 progress.add(row)
+            watch.answered()  # its results came through the scheduler
     except (OSError, sqlite3.Error, CampaignError) as error:
         return flown, (STATUS_ERROR, f"{type(error).__name__}: {error}")
     finally:
         progress.close()
+        if watch is not None:
+            watch.close()
         client.cancel([future for future, _ in by_key.values()] + ([data] if data is not None else []))
     return flown, None
 
@@ -419,6 +431,63 @@ def wait_until(done, timeout: float, request, what: str) -> None:
         if time.monotonic() > deadline:
             raise CampaignError(what)
         time.sleep(POLL_S)
+
+
+def ask(client, call, timeout: float, request, what: str):
+    """The answer of `call` (a coroutine of a call on the scheduler) run on the client's loop: a
+    CampaignError naming the scheduler when it has not answered within `timeout` s, or when it failed
+    (a lost connection); one naming the signal of a stop request. `what`: what it was asked to do."""
+    answer = asyncio.run_coroutine_threadsafe(call, client.loop.asyncio_loop)
+    where = f"the scheduler {client.scheduler.address}"
+    try:
+        wait_until(
+            answer.done, timeout, request, f"{where} was silent for {timeout:g} s (--timeout) when asked to {what}"
+        )
+        return answer.result()
+    except OSError as error:  # a lost connection (CommClosedError), or its timeout
+        raise CampaignError(f"{where} failed when asked to {what} ({type(error).__name__}: {error})") from None
+    finally:
+        answer.cancel()
+
+
+class Watch:
+    """A scheduler asked for its identity every ASK_S s (a quarter of `timeout` if less) while runs are
+    outstanding: `check` raises a CampaignError once it has not answered for more than `timeout` s (a
+    frozen or lost scheduler, whose connections may stay open: Dask's wait for results has no bound)."""
+
+    def __init__(self, client, timeout: float):
+        self.client, self.timeout, self.every = client, timeout, min(ASK_S, timeout / 4)
+        self.heard = self.asked = time.monotonic()
+        self.answer = None
+
+    def answered(self) -> None:
+        self.heard = time.monotonic()
+
+    def check(self, outstanding: int) -> None:
+        now = time.monotonic()
+        if self.answer is not None and self.answer.done():
+            if not self.answer.cancelled() and self.answer.exception() is None:
+                self.heard = self.asked  # it answered what was asked then
+            self.answer = None
+        if self.answer is None and now - self.asked >= self.every:
+            self.asked = now
+            self.answer = asyncio.run_coroutine_threadsafe(
+                self.client.scheduler.identity(), self.client.loop.asyncio_loop
+            )
+        if now - self.heard > self.timeout:
+            raise CampaignError(
+                f"the scheduler {self.client.scheduler.address} has not answered for {now - self.heard:.1f} s "
+                f"(--timeout {self.timeout:g}) with {outstanding} runs outstanding; the same command flies them"
+            )
+
+    def close(self) -> None:
+        if self.answer is not None:
+            self.answer.cancel()
+
+
+def _workers(client, timeout: float, request) -> int:
+    """How many workers the client's scheduler has, asked with `ask`."""
+    return len(ask(client, client.scheduler.identity(), timeout, request, "count its workers")["workers"])
 
 
 def _keep_files(folder, files, row):
@@ -462,7 +531,7 @@ def _connect(workers, scheduler, local_directory, timeout, request):
         client = Client(scheduler, timeout=timeout)
         try:
             what = f"--scheduler {scheduler}: no worker joined it within {timeout:g} s"
-            wait_until(lambda: client.scheduler_info()["workers"], timeout, request, what)
+            wait_until(lambda: _workers(client, timeout, request), timeout, request, what)
         except BaseException:
             client.close()
             raise
