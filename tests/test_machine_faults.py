@@ -29,6 +29,14 @@ def write(path, text):
     return path
 
 
+def terminate(command: subprocess.Popen, within: float) -> None:
+    """SIGTERM to a command, which must end with exit code 143 (128 + SIGTERM) within `within` s."""
+    command.send_signal(signal.SIGTERM)
+    started = time.monotonic()
+    _, stderr = command.communicate(timeout=30)
+    assert command.returncode == 143 and time.monotonic() - started < within, stderr
+
+
 def campaign_argv(spec, out, build_dir, *more):
     return ["campaign", str(spec), "--out", str(out), "--build", str(build_dir), *more]
 
@@ -195,10 +203,7 @@ def test_a_signal_ends_the_wait_for_a_scheduler_that_says_nothing(build_dir, tmp
     while not (tmp_path / "out").exists() and time.monotonic() < deadline:  # made before it connects
         time.sleep(0.05)
     time.sleep(0.5)
-    command.send_signal(signal.SIGTERM)
-    started = time.monotonic()
-    _, stderr = command.communicate(timeout=30)
-    assert command.returncode == 143 and time.monotonic() - started < 15, stderr
+    terminate(command, within=15)
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["status"] == "interrupted" and summary["signal"] == "SIGTERM" and summary["flown_now"] == 0
 
@@ -249,10 +254,7 @@ def test_a_signal_ends_a_paced_runs_long_tick(build_dir, tmp_path):
     while not (tmp_path / "o.partial" / "result.csv").exists() and time.monotonic() < deadline:  # ticking: 500 s each
         time.sleep(0.05)
     time.sleep(0.3)
-    command.send_signal(signal.SIGTERM)
-    started = time.monotonic()
-    _, stderr = command.communicate(timeout=30)
-    assert command.returncode == 143 and time.monotonic() - started < 10, stderr
+    terminate(command, within=10)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted" and summary["end_time"] < 0.01
 

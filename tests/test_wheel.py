@@ -38,6 +38,17 @@ def files(folder: Path) -> dict[str, tuple[int, int]]:
     return {str(p.relative_to(folder)): (p.stat().st_size, p.stat().st_mtime_ns) for p in folder.rglob("*")}
 
 
+def installed_fwmav(cwd: Path, env: dict):
+    """fwmav(*argv) -> its output: the installed `fwmav` (first on env's PATH) in `cwd`, which must succeed."""
+
+    def fwmav(*argv):
+        done = subprocess.run(["fwmav", *argv], cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, f"fwmav {' '.join(argv)}: {done.stderr[-2000:]}"
+        return done.stdout
+
+    return fwmav
+
+
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory):
     """(the fresh venv's bin folder, the dist folder, the commit built from) once the wheel is installed there."""
@@ -88,11 +99,7 @@ def test_the_installed_wheel_builds_flies_and_writes_only_where_it_is_told(insta
     path = f"{bin_folder}{os.pathsep}{os.environ['PATH']}"
     env = dict(os.environ, PATH=path, HOME=str(home), TMPDIR=str(tmp), FWMAV_PLUGINS="0")
 
-    def fwmav(*argv):
-        done = subprocess.run(["fwmav", *argv], cwd=work, env=env, capture_output=True, text=True, timeout=600)
-        assert done.returncode == 0, f"fwmav {' '.join(argv)}: {done.stderr[-2000:]}"
-        return done.stdout
-
+    fwmav = installed_fwmav(work, env)
     assert fwmav("--version").strip() == f"fwmav {version('fwmav')} (commit {commit})"
     fwmav("build")
     fmus = sorted(p.name for p in (work / "build/fmus").glob("*.fmu"))
@@ -143,11 +150,7 @@ def plugin(installed):
 def test_a_plugins_part_robot_and_scenario_fly_through_the_build_a_run_another_host_and_a_campaign(plugin, tmp_path):
     env = dict(os.environ, PATH=f"{plugin}{os.pathsep}{os.environ['PATH']}")
 
-    def fwmav(*argv):
-        done = subprocess.run(["fwmav", *argv], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
-        assert done.returncode == 0, f"fwmav {' '.join(argv)}: {done.stderr[-2000:]}"
-        return done.stdout
-
+    fwmav = installed_fwmav(tmp_path, env)
     assert "robobee_payload-hover-flapping" in fwmav("list")
     fwmav("build")
     assert (tmp_path / "build/fmus/Imu.fmu").is_file()

@@ -47,7 +47,7 @@ from fwmav.tools.experiments.replace import (
     parameter_kind,
 )
 from fwmav.tools.experiments.resultfolder import ResultFolder
-from fwmav.tools.experiments.scenarios import SCENARIOS, write_system
+from fwmav.tools.experiments.scenarios import SCENARIOS, parameter_sets, write_system
 from fwmav.tools.ssp import SspError
 from fwmav.tools.ssp.archive import extract_fmu, file_sha256, is_replaced, repack, replace_fmus
 from fwmav.tools.ssp.structure import open_system
@@ -84,11 +84,11 @@ def build_all(out):
     build_examples(out)
     for component in REGISTRY.values():  # extracted once per build, for the runs of its own archives
         _extract_once(fmus[component.fmu], out / UNZIPPED)
-    system = out / SYSTEM
-    write_system(system, out / "fmus")
+    system, sets = out / SYSTEM, parameter_sets()  # each set built once: a flapping one reads its calibration
+    write_system(system, out / "fmus", sets)
     for scenario in SCENARIOS.values():
         archive = out / "ssp" / f"{scenario.name}.ssp"
-        pack_archive(archive, system, out / "fmus", scenario.name, scenario.parameters(), scenario.stop_time)
+        pack_archive(archive, system, out / "fmus", scenario.name, sets[scenario.name], scenario.stop_time)
     ours = CHECKOUT and not PLUGINS  # ssp/ describes the rig without plugins
     stale = differences(ROOT / "ssp", system, (".ssd", ".ssv")) if ours else []
     stale = [path for path in stale if not path.startswith("calibration")]  # the build writes none

@@ -153,10 +153,10 @@ def parameter_sets():
     }
 
 
-def write_system(folder, fmu_dir):
-    """SystemStructure.ssd and every parameter set, as the code gives them now, into `folder`
-    (`ssp/` for other hosts; a build folder, whose archives are packed from it)."""
-    write_ssp_folder(folder, fmu_dir, parameter_sets(), DEFAULT_SET, SCENARIOS[DEFAULT_SET].stop_time, set_robots())
+def write_system(folder, fmu_dir, sets: dict) -> None:
+    """SystemStructure.ssd and the parameter sets `sets` (parameter_sets(), built once by the caller)
+    into `folder` (`ssp/` for other hosts; a build folder, whose archives are packed from it)."""
+    write_ssp_folder(folder, fmu_dir, sets, DEFAULT_SET, SCENARIOS[DEFAULT_SET].stop_time, set_robots())
 
 
 load_plugins("fwmav.scenarios")  # the scenarios of installed plugins, after ours

@@ -20,7 +20,7 @@ from fwmav.tools.build import ROOT, build_fmus
 from fwmav.tools.campaign import as_built, failure
 from fwmav.tools.campaign.thrust_margin import spec_text as thrust_margin_spec
 from fwmav.tools.experiments.calibrate import calibrate, write_calibration
-from fwmav.tools.experiments.scenarios import write_system
+from fwmav.tools.experiments.scenarios import parameter_sets, write_system
 
 from .write import differences
 
@@ -38,7 +38,7 @@ def generate(folder, fmu_dir):
     for robot, entry in winged_robots().items():
         parameters = with_flapping_wings(entry.parameters())
         write_calibration(Path(folder) / "calibration" / f"{robot}.ssv", calibrate(robot, parameters), parameters)
-    write_system(folder, fmu_dir)
+    write_system(folder, fmu_dir, parameter_sets())
 
 
 def main(argv=None):
